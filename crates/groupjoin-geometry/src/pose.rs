@@ -1,0 +1,100 @@
+//! Robot poses and people on the ground plane (the paper's top-down representation,
+//! section "Goal Prediction").
+
+use crate::math::{Point2, Real, Vector2, facing, normalize_angle};
+
+/// A pose of a robot base (or any body) on the ground plane: position and yaw.
+///
+/// `yaw` is radians counter-clockwise from +x; constructors keep it in (-pi, pi].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Pose2 {
+    /// x in metres.
+    pub x: Real,
+    /// y in metres.
+    pub y: Real,
+    /// Heading in radians, counter-clockwise from +x.
+    pub yaw: Real,
+}
+
+impl Pose2 {
+    /// A pose with its yaw normalised into (-pi, pi].
+    pub fn new(x: Real, y: Real, yaw: Real) -> Self {
+        Self { x, y, yaw: normalize_angle(yaw) }
+    }
+
+    /// The identity pose at the origin facing +x.
+    pub fn identity() -> Self {
+        Self::new(0.0, 0.0, 0.0)
+    }
+
+    /// The position as a point.
+    pub fn position(&self) -> Point2 {
+        Point2::new(self.x, self.y)
+    }
+
+    /// The unit heading vector.
+    pub fn heading(&self) -> Vector2 {
+        facing(self.yaw)
+    }
+
+    /// Maps a point given in this pose's local frame to the parent frame.
+    pub fn transform_point(&self, local: &Point2) -> Point2 {
+        let (s, c) = self.yaw.sin_cos();
+        Point2::new(self.x + c * local.x - s * local.y, self.y + s * local.x + c * local.y)
+    }
+
+    /// Maps a point given in the parent frame into this pose's local frame.
+    pub fn inverse_transform_point(&self, p: &Point2) -> Point2 {
+        let (s, c) = self.yaw.sin_cos();
+        let (dx, dy) = (p.x - self.x, p.y - self.y);
+        Point2::new(c * dx + s * dy, -s * dx + c * dy)
+    }
+
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
+    }
+}
+
+/// Identifier of a person, unique within one observation.
+pub type PersonId = u32;
+
+/// A person on the ground plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Person {
+    /// Unique id within the observation.
+    pub id: PersonId,
+    /// Ground-plane position in the world frame.
+    pub position: Point2,
+    /// Body facing in radians, `None` when the tracker does not know it.
+    pub yaw: Option<Real>,
+}
+
+impl Person {
+    /// A person; a known yaw is normalised into (-pi, pi].
+    pub fn new(id: PersonId, position: Point2, yaw: Option<Real>) -> Self {
+        Self { id, position, yaw: yaw.map(normalize_angle) }
+    }
+
+    /// The unit facing vector, when the facing is known.
+    pub fn facing(&self) -> Option<Vector2> {
+        self.yaw.map(facing)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    #[test]
+    fn transforms_are_inverse() {
+        let pose = Pose2::new(1.0, -2.0, 0.7);
+        let p = Point2::new(0.3, 4.0);
+        let back = pose.inverse_transform_point(&pose.transform_point(&p));
+        assert!((back - p).norm() < 1e-12);
+        let q = Pose2::new(0.0, 0.0, FRAC_PI_2).transform_point(&Point2::new(1.0, 0.0));
+        assert!((q - Point2::new(0.0, 1.0)).norm() < 1e-12);
+    }
+}
