@@ -1,4 +1,28 @@
-//! groupjoin: language-guided robot group joining.
-#![doc = "Re-exports the crates of the workspace; see the README."]
+//! groupjoin: language-guided robot group joining, after "Where Should I Join? Robot
+//! Group Joining via Language-Guided Goal Prediction" (2026).
+//!
+//! This facade re-exports the workspace's crates under short names and gathers their
+//! preludes. Each crate is usable on its own:
+//!
+//! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
+//! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader.
+//!
+//! ```
+//! use groupjoin::prelude::*;
+//!
+//! let loaded = LoadedScene::load("examples/scenes/queue_coffee_rgbd.json")?;
+//! let people = loaded.place_people(&PlacementParams::default())?;
+//! assert_eq!(people.len(), 5);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
 pub use groupjoin_geometry as geometry;
 pub use groupjoin_scene as scene;
+
+/// The types most users need, from every crate.
+pub mod prelude {
+    #[doc(no_inline)]
+    pub use groupjoin_geometry::prelude::*;
+    #[doc(no_inline)]
+    pub use groupjoin_scene::prelude::*;
+}
