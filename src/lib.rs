@@ -5,7 +5,9 @@
 //! preludes. Each crate is usable on its own:
 //!
 //! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
-//! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader.
+//! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
+//! - [`partition`]: candidate groups by recursive spectral bisection;
+//! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets.
 //!
 //! ```
 //! use groupjoin::prelude::*;
@@ -16,13 +18,17 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub use groupjoin_eval as eval;
 pub use groupjoin_geometry as geometry;
+pub use groupjoin_partition as partition;
 pub use groupjoin_scene as scene;
 
 /// The types most users need, from every crate.
 pub mod prelude {
     #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;
+    #[doc(no_inline)]
+    pub use groupjoin_partition::prelude::*;
     #[doc(no_inline)]
     pub use groupjoin_scene::prelude::*;
 }

@@ -1,0 +1,124 @@
+//! The F-formation datasets of `shared/data/fformation/` (CoffeeBreak, Cocktail Party,
+//! GDet, Synth), converted to JSON: real recordings of people in conversation groups with
+//! positions, head orientation and annotated groups.
+//!
+//! Conventions (the datasets' README): positions in the datasets' own planar units
+//! (centimetres or close to it; every method here is scale-free), facing vector
+//! `(cos theta, sin theta)` in the same frame, ids unique within a `sequence`.
+//!
+//! Annotated members who have no position in a frame cannot be seen by any detector, so
+//! they are removed from that frame's groups, and a group left with fewer than two
+//! members is dropped (counted in [`Frame::dropped_groups`]).
+
+use std::path::{Path, PathBuf};
+
+use groupjoin_geometry::{Person, PersonId, math::Point2};
+use serde::Deserialize;
+
+use crate::error::{EvalError, Result};
+
+#[derive(Deserialize)]
+struct RawDataset {
+    dataset: String,
+    #[serde(default)]
+    units: String,
+    frames: Vec<RawFrame>,
+}
+
+#[derive(Deserialize)]
+struct RawFrame {
+    frame: usize,
+    sequence: String,
+    people: Vec<RawPerson>,
+    groups: Vec<Vec<PersonId>>,
+}
+
+#[derive(Deserialize)]
+struct RawPerson {
+    id: PersonId,
+    x: f64,
+    y: f64,
+    theta: Option<f64>,
+}
+
+/// One annotated frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frame index within the file.
+    pub frame: usize,
+    /// Sub-sequence name (ids are unique within it).
+    pub sequence: String,
+    /// The people with positions, facing from `theta`.
+    pub people: Vec<Person>,
+    /// Annotated groups of size >= 2, restricted to people with a position.
+    pub groups: Vec<Vec<PersonId>>,
+    /// Annotated groups dropped because fewer than two members have a position.
+    pub dropped_groups: usize,
+}
+
+/// A loaded dataset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// Its name as the file gives it.
+    pub name: String,
+    /// Its units as the file describes them.
+    pub units: String,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The frames.
+    pub frames: Vec<Frame>,
+}
+
+impl Dataset {
+    /// Loads one dataset file.
+    ///
+    /// # Errors
+    /// I/O and JSON errors with the JSON path; non-finite positions or orientations and
+    /// duplicate ids within a frame, naming the frame and person.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| EvalError::Io { file: path.to_owned(), source })?;
+        let mut de = serde_json::Deserializer::from_str(&text);
+        let raw: RawDataset = serde_path_to_error::deserialize(&mut de).map_err(|e| EvalError::Json {
+            file: path.to_owned(),
+            field: e.path().to_string(),
+            source: e.into_inner(),
+        })?;
+        let invalid = |field: String, reason: String| EvalError::Invalid { file: path.to_owned(), field, reason };
+        let mut frames = Vec::with_capacity(raw.frames.len());
+        for (f, rf) in raw.frames.into_iter().enumerate() {
+            let mut people = Vec::with_capacity(rf.people.len());
+            for (i, p) in rf.people.iter().enumerate() {
+                if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_none_or(f64::is_finite)) {
+                    return Err(invalid(format!("frames[{f}].people[{i}]"), "a coordinate is not finite".into()));
+                }
+                if people.iter().any(|q: &Person| q.id == p.id) {
+                    return Err(invalid(format!("frames[{f}].people[{i}].id"), format!("duplicate id {}", p.id)));
+                }
+                people.push(Person::new(p.id, Point2::new(p.x, p.y), p.theta));
+            }
+            let mut groups = Vec::with_capacity(rf.groups.len());
+            let mut dropped = 0;
+            for g in rf.groups {
+                let mut kept: Vec<PersonId> = g.into_iter().filter(|id| people.iter().any(|p| p.id == *id)).collect();
+                kept.sort_unstable();
+                kept.dedup();
+                if kept.len() >= 2 {
+                    groups.push(kept);
+                } else {
+                    dropped += 1;
+                }
+            }
+            frames.push(Frame { frame: rf.frame, sequence: rf.sequence, people, groups, dropped_groups: dropped });
+        }
+        Ok(Self { name: raw.dataset, units: raw.units, path: path.to_owned(), frames })
+    }
+
+    /// Loads the four distributed datasets from a directory, in a fixed order.
+    pub fn load_dir(dir: impl AsRef<Path>) -> Result<Vec<Self>> {
+        ["coffeebreak.json", "cocktailparty.json", "gdet.json", "synth.json"]
+            .iter()
+            .map(|f| Self::load(dir.as_ref().join(f)))
+            .collect()
+    }
+}

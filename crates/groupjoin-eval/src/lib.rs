@@ -1,0 +1,20 @@
+//! Evaluation for groupjoin, one implementation that every tool, test and benchmark
+//! calls (`metrics.md`; the paper's section "Experiments").
+//!
+//! - [`fformation`]: the real F-formation recordings (CoffeeBreak, Cocktail Party, GDet,
+//!   Synth);
+//! - [`groups`]: GCFF group matching, detection precision/recall/F1, hypothesis hits;
+//! - [`hypotheses`]: hypothesis recall of the spectral generator and its references
+//!   (connected components at the same budget, the exhaustive ceiling).
+//!
+//! ```
+//! use groupjoin_eval::groups::{gcff_match, T_CARDINALITY};
+//! assert!(gcff_match(&[1, 2], &[1, 2, 3], T_CARDINALITY));
+//! ```
+
+mod error;
+pub mod fformation;
+pub mod groups;
+pub mod hypotheses;
+
+pub use error::{EvalError, Result};

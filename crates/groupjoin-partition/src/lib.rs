@@ -1,0 +1,56 @@
+//! Candidate social groups for an observation of people: the hypothesis generator of
+//! the paper "Where Should I Join?" (section "Hypothesis Generation"). Rather than
+//! ranking all `2^N - 1 - N` subsets, it proposes a compact, structured set by recursive
+//! spectral bisection of a self-tuning affinity graph (Zelnik-Manor & Perona 2004), with a
+//! sweep of thresholds over each Fiedler vector instead of one zero-crossing cut.
+//!
+//! - [`HypothesisParams`]: the parameters (builder, checked into
+//!   [`ValidHypothesisParams`]);
+//! - [`ValidHypothesisParams::generate`]: people in, [`HypothesisSet`] out;
+//! - [`hypotheses`]: the same with the defaults.
+//!
+//! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
+//! coincident people) are documented in [`spectral`].
+//!
+//! ```
+//! use groupjoin_geometry::{math::Point2, Person};
+//! use groupjoin_partition::{hypotheses, HypothesisParams};
+//!
+//! // Two conversations of three, 6 m apart.
+//! let at = |id, x, y| Person::new(id, Point2::new(x, y), None);
+//! let people = [at(0, 0.0, 0.0), at(1, 1.0, 0.0), at(2, 0.5, 0.8),
+//!               at(3, 6.0, 0.0), at(4, 7.0, 0.0), at(5, 6.5, 0.8)];
+//! let set = hypotheses(&people)?;
+//! assert!(set.contains(&[0, 1, 2]) && set.contains(&[3, 4, 5]));
+//! assert!(set.iter().all(|h| h.len() >= 2));
+//!
+//! let coarse = HypothesisParams::paper().intervals(2).check()?;
+//! assert!(coarse.generate(&people)?.len() <= set.len());
+//! # Ok::<(), groupjoin_partition::PartitionError>(())
+//! ```
+//!
+//! ## Limitations
+//! Groups are found from geometry (and facing) alone: two groups standing closer to
+//! each other than their own members are hard to separate, and the instruction does not
+//! steer the proposals; that is the ranker's job.
+
+mod error;
+mod params;
+pub mod spectral;
+
+pub use error::{PartitionError, Result};
+pub use params::{Affinity, HypothesisParams, ValidHypothesisParams};
+pub use spectral::{Hypothesis, HypothesisSet};
+
+use groupjoin_geometry::Person;
+
+/// Hypotheses with the default parameters.
+pub fn hypotheses(people: &[Person]) -> Result<HypothesisSet> {
+    HypothesisParams::new().check()?.generate(people)
+}
+
+/// The types most users need.
+pub mod prelude {
+    #[doc(no_inline)]
+    pub use crate::{Affinity, HypothesisParams, HypothesisSet, PartitionError, hypotheses};
+}
