@@ -90,7 +90,13 @@ fn queue_coffee_rgbd() -> Sample {
     scene.rgb = Some(format!("{name}.rgb.png"));
     scene.depth = Some(format!("{name}.depth.png"));
     scene.depth_scale = Some(depth_scale);
-    scene.truth = Some(Truth { group: vec![0, 1, 2, 3], topology: Topology::Queue, queue_head: Some(0), focal: None });
+    scene.truth = Some(Truth {
+        group: vec![0, 1, 2, 3],
+        topology: Topology::Queue,
+        queue_head: Some(0),
+        focal: None,
+        joiner: None,
+    });
     let (w, h) = (intrinsics.width, intrinsics.height);
     let rgb = RgbImage::from_fn(w, h, |u, v| image::Rgb(frame.rgb[(v * w + u) as usize]));
     let depth = ImageBuffer::from_raw(w, h, frame.depth.raw().to_vec()).unwrap();

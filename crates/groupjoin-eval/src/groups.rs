@@ -83,6 +83,18 @@ pub fn hypothesis_hits(hypotheses: &[Vec<PersonId>], truth: &[Vec<PersonId>], t:
     (hits, truth.len())
 }
 
+/// Grounding precision, recall and F1 of one scene (`metrics.md`, "Grounding"):
+/// `|P & G| / |P|`, `|P & G| / |G|` and their harmonic mean; an empty prediction scores 0.
+pub fn grounding_prf(predicted: &[PersonId], truth: &[PersonId]) -> (f64, f64, f64) {
+    if predicted.is_empty() || truth.is_empty() {
+        return (0.0, 0.0, 0.0);
+    }
+    let common = predicted.iter().filter(|id| truth.contains(id)).count() as f64;
+    let (p, r) = (common / predicted.len() as f64, common / truth.len() as f64);
+    let f1 = if p + r == 0.0 { 0.0 } else { 2.0 * p * r / (p + r) };
+    (p, r, f1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -103,6 +115,8 @@ mod tests {
         c.add_frame(&[vec![1, 2], vec![3, 4, 5], vec![7, 8]], &[vec![1, 2], vec![3, 4], vec![9, 10]], T_CARDINALITY);
         assert_eq!(c, DetectionCounts { tp: 2, fp: 1, fn_: 1 });
         assert!((c.f1() - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(grounding_prf(&[1, 2, 3, 4], &[1, 2]), (0.5, 1.0, 2.0 / 3.0));
+        assert_eq!(grounding_prf(&[], &[1, 2]), (0.0, 0.0, 0.0));
         assert_eq!(hypothesis_hits(&[vec![1, 2, 3], vec![3, 4]], &[vec![1, 2], vec![3, 4], vec![5, 6]], 0.6), (2, 3));
     }
 }

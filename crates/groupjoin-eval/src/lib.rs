@@ -4,6 +4,8 @@
 //! - [`fformation`]: the real F-formation recordings (CoffeeBreak, Cocktail Party, GDet,
 //!   Synth);
 //! - [`groups`]: GCFF group matching, detection precision/recall/F1, hypothesis hits;
+//! - [`validity`]: the joining-pose validity rules; [`table`]: their rates over K
+//!   samples in the paper's Table II layout;
 //! - [`hypotheses`]: hypothesis recall of the spectral generator and its references
 //!   (connected components at the same budget, the exhaustive ceiling).
 //!
@@ -16,5 +18,7 @@ mod error;
 pub mod fformation;
 pub mod groups;
 pub mod hypotheses;
+pub mod table;
+pub mod validity;
 
 pub use error::{EvalError, Result};

@@ -31,7 +31,8 @@ pub use error::{FieldError, Result, SceneError};
 pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene};
 pub use result::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
 pub use scene::{
-    CameraSpec, CircleSpec, Landmark, ObstacleSpec, PersonSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology, Truth, XY,
+    CameraSpec, CircleSpec, Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,
+    Truth, XY,
 };
 
 /// The types most users need.

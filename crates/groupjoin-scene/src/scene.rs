@@ -240,6 +240,22 @@ pub struct Truth {
     /// The point an audience attends to.
     #[serde(default)]
     pub focal: Option<XY>,
+    /// Where a person who joined this group actually stood (a groupjoin extension of the
+    /// format, written by the simulator and the leave-one-out converter; readers that do
+    /// not know it ignore it). Never a scoring rule: validity is judged by `metrics.md`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joiner: Option<PoseSpec>,
+}
+
+/// A pose `{"x", "y", "yaw"}` in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PoseSpec {
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+    /// Heading, radians.
+    pub yaw: f64,
 }
 
 fn points(v: &[[f64; 2]]) -> Vec<Point2> {
@@ -430,6 +446,11 @@ impl Scene {
         if let Some(f) = truth.focal {
             finite("truth.focal.x", f.x)?;
             finite("truth.focal.y", f.y)?;
+        }
+        if let Some(j) = truth.joiner {
+            finite("truth.joiner.x", j.x)?;
+            finite("truth.joiner.y", j.y)?;
+            finite("truth.joiner.yaw", j.yaw)?;
         }
         if truth.topology == Topology::Audience && truth.focal.is_none() {
             return Err(FieldError::new("truth.focal", "an audience needs a focal point"));

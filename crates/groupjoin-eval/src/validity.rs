@@ -1,0 +1,260 @@
+//! Joining-pose validity, exactly as `metrics.md` writes the rules (the paper's section
+//! "Experiments": position, orientation and pose validity per topology).
+//!
+//! A [`Judge`] is built once per scene from its truth and answers [`Verdict`]s for
+//! candidate poses. Bounds are inclusive (`0.5 <= d <= 1.2`, "at most 60", "within
+//! 30"); distances in metres, angles in degrees, as in `metrics.md`.
+
+use groupjoin_geometry::math::{Point2, Vector2, angle_between, facing, heading_of};
+use groupjoin_geometry::{Obstacle, Pose2};
+use groupjoin_scene::{Scene, Topology};
+
+use crate::error::{EvalError, Result};
+
+/// Minimum clearance from every person.
+pub const PERSON_CLEARANCE: f64 = 0.4;
+/// Nearest-member distance band (queue: to the tail).
+pub const JOIN_DISTANCE: (f64, f64) = (0.5, 1.2);
+/// Largest angle between `p - tail` and the backward queue direction, degrees.
+pub const QUEUE_BEHIND_DEG: f64 = 60.0;
+/// Largest heading error, degrees.
+pub const HEADING_DEG: f64 = 30.0;
+/// A conversation's o-space: `|p - c| >= O_SPACE_FACTOR * R`.
+pub const O_SPACE_FACTOR: f64 = 0.8;
+/// A member within this distance of the segment p -> c is in the way.
+pub const LINE_OF_SIGHT: f64 = 0.3;
+/// A viewer's line of sight to the focal point must stay this far from the pose.
+pub const VIEW_CLEARANCE: f64 = 0.35;
+
+/// Which rule a pose broke.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Rule {
+    /// Inside an obstacle or closer than the robot radius to one.
+    Obstacle,
+    /// Closer than 0.4 m to a person.
+    PersonClearance,
+    /// Distance to the tail (queue) or nearest member outside [0.5, 1.2].
+    Distance,
+    /// Queue: not behind the tail (more than 60 degrees off the backward direction).
+    NotBehind,
+    /// Conversation: inside the o-space (`|p - c| < 0.8 R`).
+    InsideOSpace,
+    /// Conversation: a member stands between the pose and the centroid.
+    Occluded,
+    /// Audience: in front of the first row (`|p - f| < r1`).
+    InFront,
+    /// Audience: blocks a viewer behind.
+    BlocksView,
+    /// Heading more than 30 degrees off.
+    Heading,
+}
+
+/// The judgement of one pose.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Verdict {
+    /// Every rule broken (empty for a valid pose).
+    pub broken: Vec<Rule>,
+}
+
+impl Verdict {
+    /// Position valid: no positional rule broken.
+    pub fn position(&self) -> bool {
+        self.broken.iter().all(|r| *r == Rule::Heading)
+    }
+
+    /// Orientation valid.
+    pub fn orientation(&self) -> bool {
+        !self.broken.contains(&Rule::Heading)
+    }
+
+    /// Pose valid: position and orientation.
+    pub fn pose(&self) -> bool {
+        self.broken.is_empty()
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Shape {
+    Queue { tail: Point2, dir: Vector2 },
+    Conversation { centroid: Point2, radius: f64 },
+    Audience { focal: Point2, r1: f64 },
+}
+
+/// The validity rules of one scene, ready to judge poses.
+#[derive(Debug, Clone)]
+pub struct Judge {
+    topology: Topology,
+    members: Vec<Point2>,
+    people: Vec<Point2>,
+    obstacles: Vec<Obstacle>,
+    robot_radius: f64,
+    shape: Shape,
+}
+
+impl Judge {
+    /// Builds the judge of a scene from its truth. Every person needs a position (an
+    /// RGB-D scene's people must be placed first; see [`Judge::with_positions`]).
+    ///
+    /// # Errors
+    /// [`EvalError::Invalid`] naming the field when the scene has no truth, a member has
+    /// no position, or a one-person queue's head has no facing.
+    pub fn from_scene(scene: &Scene) -> Result<Self> {
+        let mut positions = Vec::with_capacity(scene.people.len());
+        for (i, p) in scene.people.iter().enumerate() {
+            let pos = p.position().ok_or_else(|| invalid(scene, format!("people[{i}]"), "has no position"))?;
+            positions.push((p.id, pos, p.yaw));
+        }
+        Self::with_positions(scene, &positions)
+    }
+
+    /// Builds the judge from the scene's truth, obstacles and robot, with the people at
+    /// the given `(id, position, yaw)`.
+    pub fn with_positions(scene: &Scene, people: &[(u32, Point2, Option<f64>)]) -> Result<Self> {
+        let truth = scene.truth.as_ref().ok_or_else(|| invalid(scene, "truth".into(), "is missing"))?;
+        let lookup = |id: u32| people.iter().find(|p| p.0 == id);
+        let mut members = Vec::with_capacity(truth.group.len());
+        for (i, id) in truth.group.iter().enumerate() {
+            let p = lookup(*id).ok_or_else(|| invalid(scene, format!("truth.group[{i}]"), "has no position"))?;
+            members.push(p.1);
+        }
+        let shape = match truth.topology {
+            Topology::Queue => {
+                let tail = *members.last().expect("truth.group is non-empty");
+                let dir = if members.len() >= 2 {
+                    let ahead = members[members.len() - 2];
+                    (ahead - tail).try_normalize(1e-12)
+                } else {
+                    lookup(truth.group[0]).and_then(|p| p.2).map(facing)
+                };
+                let dir = dir.ok_or_else(|| {
+                    invalid(
+                        scene,
+                        "truth.group".into(),
+                        "the queue direction is undefined (one member of unknown facing, or coincident members)",
+                    )
+                })?;
+                Shape::Queue { tail, dir }
+            }
+            Topology::Conversation => {
+                let centroid = centroid(&members);
+                let radius = members.iter().map(|m| (m - centroid).norm()).sum::<f64>() / members.len() as f64;
+                Shape::Conversation { centroid, radius }
+            }
+            Topology::Audience => {
+                let f = truth.focal.ok_or_else(|| invalid(scene, "truth.focal".into(), "is missing"))?;
+                let focal = Point2::new(f.x, f.y);
+                let r1 = members.iter().map(|m| (m - focal).norm()).fold(f64::INFINITY, f64::min);
+                Shape::Audience { focal, r1 }
+            }
+        };
+        let obstacles = scene
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| o.to_obstacle().map_err(|e| invalid(scene, format!("obstacles[{i}]"), &e.to_string())))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            topology: truth.topology,
+            members,
+            people: people.iter().map(|p| p.1).collect(),
+            obstacles,
+            robot_radius: scene.robot.radius,
+            shape,
+        })
+    }
+
+    /// The topology judged.
+    pub fn topology(&self) -> Topology {
+        self.topology
+    }
+
+    /// The members' positions, in truth order.
+    pub fn members(&self) -> &[Point2] {
+        &self.members
+    }
+
+    /// Judges a pose.
+    pub fn judge(&self, pose: &Pose2) -> Verdict {
+        let p = pose.position();
+        let mut broken = Vec::new();
+        if self.obstacles.iter().any(|o| o.distance(&p) < self.robot_radius) {
+            broken.push(Rule::Obstacle);
+        }
+        if self.people.iter().any(|q| (q - p).norm() < PERSON_CLEARANCE) {
+            broken.push(Rule::PersonClearance);
+        }
+        let in_band = |d: f64| (JOIN_DISTANCE.0..=JOIN_DISTANCE.1).contains(&d);
+        let nearest_member = self.members.iter().map(|m| (m - p).norm()).fold(f64::INFINITY, f64::min);
+        let heading_ok =
+            |target: Option<f64>| target.is_some_and(|t| angle_between(pose.yaw, t).to_degrees() <= HEADING_DEG);
+        let heading_ok = match &self.shape {
+            Shape::Queue { tail, dir } => {
+                let back = p - tail;
+                if !in_band(back.norm()) {
+                    broken.push(Rule::Distance);
+                }
+                let behind = heading_of(&back).zip(heading_of(&-dir)).map(|(a, b)| angle_between(a, b).to_degrees());
+                if behind.is_none_or(|deg| deg > QUEUE_BEHIND_DEG) {
+                    broken.push(Rule::NotBehind);
+                }
+                heading_ok(heading_of(dir))
+            }
+            Shape::Conversation { centroid, radius } => {
+                if !in_band(nearest_member) {
+                    broken.push(Rule::Distance);
+                }
+                let to_c = (centroid - p).norm();
+                if to_c < O_SPACE_FACTOR * radius {
+                    broken.push(Rule::InsideOSpace);
+                }
+                let occluded = self.members.iter().any(|m| {
+                    (m - p).norm() < to_c - LINE_OF_SIGHT && segment_distance(m, &p, centroid) <= LINE_OF_SIGHT
+                });
+                if occluded {
+                    broken.push(Rule::Occluded);
+                }
+                heading_ok(heading_of(&(centroid - p)))
+            }
+            Shape::Audience { focal, r1 } => {
+                if !in_band(nearest_member) {
+                    broken.push(Rule::Distance);
+                }
+                let to_f = (focal - p).norm();
+                if to_f < *r1 {
+                    broken.push(Rule::InFront);
+                }
+                let blocks = self
+                    .members
+                    .iter()
+                    .any(|m| (m - focal).norm() > to_f && segment_distance(&p, m, focal) < VIEW_CLEARANCE);
+                if blocks {
+                    broken.push(Rule::BlocksView);
+                }
+                heading_ok(heading_of(&(focal - p)))
+            }
+        };
+        if !heading_ok {
+            broken.push(Rule::Heading);
+        }
+        Verdict { broken }
+    }
+}
+
+fn invalid(scene: &Scene, field: String, reason: &str) -> EvalError {
+    EvalError::Invalid { file: scene.name.clone().into(), field, reason: reason.to_owned() }
+}
+
+/// The mean of points.
+pub fn centroid(points: &[Point2]) -> Point2 {
+    let n = points.len().max(1) as f64;
+    Point2::new(points.iter().map(|p| p.x).sum::<f64>() / n, points.iter().map(|p| p.y).sum::<f64>() / n)
+}
+
+/// Distance from `p` to the segment `a -> b`.
+pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
