@@ -7,7 +7,8 @@
 //! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
 //! - [`partition`]: candidate groups by recursive spectral bisection;
-//! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets.
+//! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets;
+//! - [`sim`]: simulated queues, conversations and audiences with instructions.
 //!
 //! ```
 //! use groupjoin::prelude::*;
@@ -22,6 +23,7 @@ pub use groupjoin_eval as eval;
 pub use groupjoin_geometry as geometry;
 pub use groupjoin_partition as partition;
 pub use groupjoin_scene as scene;
+pub use groupjoin_sim as sim;
 
 /// The types most users need, from every crate.
 pub mod prelude {

@@ -31,6 +31,23 @@ enum Command {
         #[arg(required = true)]
         scenes: Vec<PathBuf>,
     },
+    /// Write N simulated scenes (groupjoin.scene/1 with truth) into DIR, scene i seeded
+    /// from S on stream i. The paper's sets: --count 10000 --seed 1 for training,
+    /// --count 2000 --seed 2 for validation.
+    Simulate {
+        /// Number of scenes.
+        #[arg(long)]
+        count: usize,
+        /// Seed of the set.
+        #[arg(long)]
+        seed: u64,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// File name prefix (scene i is PREFIX{i:05}.json).
+        #[arg(long, default_value = "sim_")]
+        prefix: String,
+    },
     /// Evaluate against ground truth.
     #[command(subcommand)]
     Eval(EvalCommand),
@@ -38,6 +55,17 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum EvalCommand {
+    /// Draw the validity map of scenes with truth as PNG: green where the rules of
+    /// metrics.md accept a pose (with the heading the rule asks for), the members blue,
+    /// bystanders grey, obstacles dark, landmarks orange, the truth's joiner magenta.
+    ValidityMap {
+        /// Scene files with truth.
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Output directory; each map is NAME.validity.png.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Hypothesis recall on the F-formation datasets (GCFF matching at T = 2/3 and T = 1)
     /// for the spectral generator with both affinities, the connected-components baseline
     /// at the same budget, and the exhaustive ceiling. Prints Markdown tables.
@@ -69,6 +97,31 @@ fn main() -> ExitCode {
 fn run(command: Command) -> anyhow::Result<ExitCode> {
     match command {
         Command::Hypotheses { scenes } => Ok(hypotheses_cmd(&scenes)),
+        Command::Simulate { count, seed, out, prefix } => {
+            groupjoin::sim::write_dataset(&out, &prefix, count, seed, &groupjoin::sim::SimParams::default())?;
+            eprintln!("wrote {count} scenes to {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Eval(EvalCommand::ValidityMap { scenes, out }) => {
+            std::fs::create_dir_all(&out)?;
+            let mut failed = false;
+            for path in &scenes {
+                let result = LoadedScene::load(path).map_err(|e| e.to_string()).and_then(|s| {
+                    let png = out.join(format!("{}.validity.png", s.scene.name));
+                    groupjoin::eval::picture::validity_map(&s.scene, &[], &png)
+                        .map(|()| png)
+                        .map_err(|e| format!("{}: {e}", path.display()))
+                });
+                match result {
+                    Ok(png) => println!("{}", png.display()),
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        failed = true;
+                    }
+                }
+            }
+            Ok(if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+        }
         Command::Eval(EvalCommand::Hypotheses { data, intervals, weights }) => {
             let datasets = Dataset::load_dir(&data)?;
             let mut all = Vec::new();

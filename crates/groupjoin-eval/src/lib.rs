@@ -6,6 +6,7 @@
 //! - [`groups`]: GCFF group matching, detection precision/recall/F1, hypothesis hits;
 //! - [`validity`]: the joining-pose validity rules; [`table`]: their rates over K
 //!   samples in the paper's Table II layout;
+//! - [`picture`]: validity maps and scene drawings as PNG;
 //! - [`hypotheses`]: hypothesis recall of the spectral generator and its references
 //!   (connected components at the same budget, the exhaustive ceiling).
 //!
@@ -18,6 +19,7 @@ mod error;
 pub mod fformation;
 pub mod groups;
 pub mod hypotheses;
+pub mod picture;
 pub mod table;
 pub mod validity;
 

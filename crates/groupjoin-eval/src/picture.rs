@@ -1,0 +1,177 @@
+//! Pictures of scenes for people to check by eye: the validity map of a scene (every
+//! ground cell coloured by the rules of `metrics.md`, with the rule's own heading), its
+//! people, obstacles, landmarks and optional poses.
+
+use std::path::Path;
+
+use groupjoin_geometry::math::{Point2, facing, heading_of};
+use groupjoin_geometry::{Grid, Obstacle, Pose2};
+use groupjoin_scene::Scene;
+use image::{Rgb, RgbImage};
+
+use crate::error::{EvalError, Result};
+use crate::validity::Judge;
+
+/// Pixels per metre of the pictures.
+const PX_PER_M: f64 = 40.0;
+
+/// A top-down canvas over a metric window.
+#[derive(Debug)]
+pub struct Canvas {
+    grid: Grid,
+    image: RgbImage,
+}
+
+impl Canvas {
+    /// A canvas covering `[lo, hi]` (world metres), white.
+    pub fn new(lo: Point2, hi: Point2) -> Self {
+        let w = (((hi.x - lo.x) * PX_PER_M).ceil() as usize).max(1);
+        let h = (((hi.y - lo.y) * PX_PER_M).ceil() as usize).max(1);
+        let grid = Grid::try_new(lo, 1.0 / PX_PER_M, w, h).expect("finite window");
+        Self { grid, image: RgbImage::from_pixel(w as u32, h as u32, Rgb([255, 255, 255])) }
+    }
+
+    /// The window of a scene: its people, landmarks, robot and focal point, plus a margin.
+    pub fn around_scene(scene: &Scene, margin: f64) -> Self {
+        let mut pts: Vec<Point2> = scene.people.iter().filter_map(|p| p.position()).collect();
+        pts.push(Point2::new(scene.robot.x, scene.robot.y));
+        pts.extend(scene.landmarks.iter().flat_map(|l| l.vertices()));
+        let lo =
+            pts.iter().fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
+        let hi = pts
+            .iter()
+            .fold(Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| Point2::new(a.x.max(p.x), a.y.max(p.y)));
+        Self::new(Point2::new(lo.x - margin, lo.y - margin), Point2::new(hi.x + margin, hi.y + margin))
+    }
+
+    /// The metric grid behind the pixels (row 0 at the bottom of the world window).
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Sets the pixel over world point `p`, if inside.
+    pub fn put(&mut self, p: &Point2, c: [u8; 3]) {
+        if let Some(cell) = self.grid.world_to_cell(p) {
+            // Image rows grow downwards, world y upwards.
+            let row = self.grid.height() - 1 - cell.iy;
+            self.image.put_pixel(cell.ix as u32, row as u32, Rgb(c));
+        }
+    }
+
+    /// Fills every pixel whose centre satisfies `inside` with `c`.
+    pub fn fill(&mut self, mut color_of: impl FnMut(&Point2) -> Option<[u8; 3]>) {
+        for i in 0..self.grid.len() {
+            let cell = self.grid.cell_at(i).expect("in range");
+            let p = self.grid.cell_center(cell);
+            if let Some(c) = color_of(&p) {
+                self.put(&p, c);
+            }
+        }
+    }
+
+    /// A filled disk.
+    pub fn disk(&mut self, c: &Point2, r: f64, color: [u8; 3]) {
+        let n = (r * PX_PER_M).ceil() as i64;
+        for dy in -n..=n {
+            for dx in -n..=n {
+                let p = Point2::new(c.x + dx as f64 / PX_PER_M, c.y + dy as f64 / PX_PER_M);
+                if (p - c).norm() <= r {
+                    self.put(&p, color);
+                }
+            }
+        }
+    }
+
+    /// A line segment, `width` metres thick.
+    pub fn line(&mut self, a: &Point2, b: &Point2, width: f64, color: [u8; 3]) {
+        let steps = (((b - a).norm() * PX_PER_M * 2.0).ceil() as usize).max(1);
+        for i in 0..=steps {
+            let p = a + (b - a) * (i as f64 / steps as f64);
+            self.disk(&p, width / 2.0, color);
+        }
+    }
+
+    /// A pose: a disk with a heading tick.
+    pub fn pose(&mut self, p: &Pose2, r: f64, color: [u8; 3]) {
+        let c = p.position();
+        self.disk(&c, r, color);
+        self.line(&c, &(c + p.heading() * (r * 2.2)), 0.05, color);
+    }
+
+    /// The scene's obstacles, landmark outlines, people (members of `members` blue, others
+    /// grey) and robot.
+    pub fn scene(&mut self, scene: &Scene, members: &[u32]) {
+        let obstacles: Vec<Obstacle> = scene.obstacles.iter().filter_map(|o| o.to_obstacle().ok()).collect();
+        self.fill(|p| obstacles.iter().any(|o| o.contains(p)).then_some([90, 90, 90]));
+        for l in &scene.landmarks {
+            let v = l.vertices();
+            for i in 0..v.len() {
+                self.line(&v[i], &v[(i + 1) % v.len()], 0.04, [200, 120, 30]);
+            }
+        }
+        for p in &scene.people {
+            let Some(pos) = p.position() else { continue };
+            let color = if members.contains(&p.id) { [30, 80, 220] } else { [140, 140, 140] };
+            match p.yaw {
+                Some(yaw) => self.pose(&Pose2::new(pos.x, pos.y, yaw), 0.18, color),
+                None => self.disk(&pos, 0.18, color),
+            }
+        }
+        let r = scene.robot;
+        self.pose(&Pose2::new(r.x, r.y, r.yaw), r.radius, [20, 20, 20]);
+    }
+
+    /// Writes the PNG.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        self.image.save(path).map_err(|e| EvalError::Io { file: path.to_owned(), source: std::io::Error::other(e) })
+    }
+}
+
+/// Draws the validity map of a scene with truth: green where a pose with the rule's
+/// heading is valid, light red elsewhere; then the scene, the joiner (magenta) if the
+/// truth has one, and `poses` (black) if any.
+pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
+    let judge = Judge::from_scene(scene)?;
+    let truth = scene.truth.as_ref().expect("the judge checked the truth");
+    let mut canvas = Canvas::around_scene(scene, 1.5);
+    let heading = |p: &Point2| -> f64 {
+        // The heading each rule asks for: along the queue, towards the centroid or focal.
+        match judge.topology() {
+            groupjoin_scene::Topology::Queue => {
+                let m = judge.members();
+                let dir = if m.len() >= 2 {
+                    m[m.len() - 2] - m[m.len() - 1]
+                } else {
+                    facing(scene_yaw(scene, truth.group[0]))
+                };
+                heading_of(&dir).unwrap_or(0.0)
+            }
+            groupjoin_scene::Topology::Conversation => {
+                heading_of(&(crate::validity::centroid(judge.members()) - p)).unwrap_or(0.0)
+            }
+            groupjoin_scene::Topology::Audience => {
+                let f = truth.focal.map_or(Point2::origin(), |f| Point2::new(f.x, f.y));
+                heading_of(&(f - p)).unwrap_or(0.0)
+            }
+        }
+    };
+    canvas.fill(|p| {
+        let ok = judge.judge(&Pose2::new(p.x, p.y, heading(p))).pose();
+        Some(if ok { [120, 210, 120] } else { [250, 228, 228] })
+    });
+    canvas.scene(scene, &truth.group);
+    if let Some(f) = truth.focal {
+        canvas.disk(&Point2::new(f.x, f.y), 0.12, [220, 30, 30]);
+    }
+    if let Some(j) = truth.joiner {
+        canvas.pose(&Pose2::new(j.x, j.y, j.yaw), 0.15, [200, 0, 200]);
+    }
+    for p in poses {
+        canvas.pose(p, 0.12, [0, 0, 0]);
+    }
+    canvas.save(path)
+}
+
+fn scene_yaw(scene: &Scene, id: u32) -> f64 {
+    scene.people.iter().find(|p| p.id == id).and_then(|p| p.yaw).unwrap_or(0.0)
+}

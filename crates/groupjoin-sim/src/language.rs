@@ -1,0 +1,349 @@
+//! Instructions for simulated scenes (the paper's section "Goal Prediction": four
+//! templates per topology, filled from pools of 60 location phrases, 30 subject-group
+//! descriptions and 30 verbs per topology).
+//!
+//! Location phrases are tied to landmarks: each names one landmark label with its
+//! preposition, and a scene only uses the phrase of a landmark it actually contains, so
+//! the instruction is always consistent with the scene. The 60 phrases are 20 landmarks
+//! per topology (a queue forms at a service point, an audience watches a focal object, a
+//! conversation stands by a fixture).
+
+use groupjoin_scene::Topology;
+use rand::{Rng, RngExt};
+
+/// A landmark kind: its label in the scene and the location phrase that names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LandmarkKind {
+    /// The scene label ("coffee stall").
+    pub label: &'static str,
+    /// The location phrase ("at the coffee stall").
+    pub phrase: &'static str,
+}
+
+macro_rules! kinds {
+    ($($label:literal => $phrase:literal),* $(,)?) => { &[$(LandmarkKind { label: $label, phrase: $phrase }),*] };
+}
+
+/// Service points where queues form.
+pub const QUEUE_LANDMARKS: &[LandmarkKind] = kinds![
+    "coffee stall" => "at the coffee stall", "ticket booth" => "at the ticket booth",
+    "food truck" => "at the food truck", "ice cream cart" => "at the ice cream cart",
+    "bus stop" => "at the bus stop", "information desk" => "at the information desk",
+    "checkout counter" => "at the checkout counter", "ticket machine" => "by the ticket machine",
+    "bakery counter" => "at the bakery counter", "security gate" => "at the security gate",
+    "taxi stand" => "at the taxi stand", "cash machine" => "at the cash machine",
+    "registration desk" => "at the registration desk", "water fountain" => "at the water fountain",
+    "pharmacy counter" => "at the pharmacy counter", "noodle stand" => "at the noodle stand",
+    "entrance gate" => "at the entrance gate", "elevator" => "in front of the elevator",
+    "photo booth" => "at the photo booth", "cloakroom" => "at the cloakroom",
+];
+
+/// Fixtures that conversations stand by.
+pub const CONVERSATION_LANDMARKS: &[LandmarkKind] = kinds![
+    "fountain" => "by the fountain", "window" => "near the window",
+    "bar table" => "at the bar table", "pillar" => "next to the pillar",
+    "bench" => "by the bench", "plant" => "next to the big plant",
+    "notice board" => "near the notice board", "vending machine" => "by the vending machine",
+    "staircase" => "at the foot of the staircase", "poster wall" => "near the poster wall",
+    "coat rack" => "by the coat rack", "lamp post" => "under the lamp post",
+    "statue" => "beside the statue", "bookshelf" => "near the bookshelf",
+    "reception sign" => "by the reception sign", "flower bed" => "next to the flower bed",
+    "buffet" => "near the buffet", "sofa" => "by the sofa",
+    "doorway" => "near the doorway", "bicycle rack" => "by the bicycle rack",
+];
+
+/// Focal objects that audiences watch.
+pub const AUDIENCE_LANDMARKS: &[LandmarkKind] = kinds![
+    "stage" => "in front of the stage", "screen" => "in front of the big screen",
+    "street performer" => "around the street performer", "exhibit" => "at the exhibit",
+    "demo table" => "at the demo table", "podium" => "in front of the podium",
+    "whiteboard" => "at the whiteboard", "robot display" => "at the robot display",
+    "painting" => "in front of the painting", "magician" => "around the magician",
+    "cooking station" => "at the cooking station", "scoreboard" => "below the scoreboard",
+    "aquarium" => "in front of the aquarium", "dance floor" => "by the dance floor",
+    "chess board" => "around the chess board", "car display" => "at the car display",
+    "lecture desk" => "in front of the lecture desk", "piano" => "around the piano",
+    "model train" => "around the model train", "projector screen" => "facing the projector screen",
+];
+
+const QUEUE_SUBJECTS: &[&str] = &[
+    "the people",
+    "the customers",
+    "the commuters",
+    "the students",
+    "the tourists",
+    "the travellers",
+    "the shoppers",
+    "the visitors",
+    "the fans",
+    "the parents",
+    "the office workers",
+    "the teenagers",
+    "the passengers",
+    "the patients",
+    "the guests",
+    "the families",
+    "the hikers",
+    "the kids",
+    "the locals",
+    "the couple",
+    "the volunteers",
+    "the runners",
+    "the musicians",
+    "the nurses",
+    "the delegates",
+    "the cyclists",
+    "the pensioners",
+    "the backpackers",
+    "the workers",
+    "the crowd",
+];
+
+const QUEUE_VERBS: &[&str] = &[
+    "buying tickets",
+    "ordering lunch",
+    "waiting for coffee",
+    "waiting for the bus",
+    "paying",
+    "checking in",
+    "asking for directions",
+    "getting ice cream",
+    "waiting their turn",
+    "picking up food",
+    "buying snacks",
+    "waiting for a taxi",
+    "getting a refill",
+    "registering",
+    "collecting badges",
+    "withdrawing cash",
+    "buying bread",
+    "going through security",
+    "waiting to board",
+    "getting noodles",
+    "picking up prescriptions",
+    "waiting for the lift",
+    "getting their photo taken",
+    "dropping off coats",
+    "buying drinks",
+    "queuing for entry",
+    "waiting to pay",
+    "getting water",
+    "ordering breakfast",
+    "buying souvenirs",
+];
+
+const CONVERSATION_SUBJECTS: &[&str] = &[
+    "the friends",
+    "the colleagues",
+    "the group",
+    "the students",
+    "the neighbours",
+    "the classmates",
+    "the researchers",
+    "the tourists",
+    "the engineers",
+    "the parents",
+    "the teammates",
+    "the guests",
+    "the old friends",
+    "the coworkers",
+    "the artists",
+    "the doctors",
+    "the locals",
+    "the fans",
+    "the volunteers",
+    "the organisers",
+    "the couple",
+    "the family",
+    "the teachers",
+    "the designers",
+    "the players",
+    "the visitors",
+    "the musicians",
+    "the interns",
+    "the managers",
+    "the people",
+];
+
+const CONVERSATION_VERBS: &[&str] = &[
+    "chatting",
+    "debating",
+    "joking",
+    "talking about the game",
+    "discussing the project",
+    "laughing",
+    "catching up",
+    "arguing about politics",
+    "sharing stories",
+    "planning the weekend",
+    "gossiping",
+    "talking shop",
+    "comparing notes",
+    "making plans",
+    "telling jokes",
+    "discussing the talk",
+    "exchanging ideas",
+    "brainstorming",
+    "having a chat",
+    "talking about the weather",
+    "swapping recipes",
+    "reminiscing",
+    "negotiating",
+    "chatting over drinks",
+    "talking about music",
+    "discussing the match",
+    "sharing news",
+    "having a meeting",
+    "chatting about travel",
+    "arguing about football",
+];
+
+const AUDIENCE_SUBJECTS: &[&str] = &[
+    "the audience",
+    "the crowd",
+    "the spectators",
+    "the onlookers",
+    "the viewers",
+    "the fans",
+    "the visitors",
+    "the students",
+    "the listeners",
+    "the tourists",
+    "the children",
+    "the guests",
+    "the attendees",
+    "the passers-by",
+    "the families",
+    "the people",
+    "the delegates",
+    "the parents",
+    "the enthusiasts",
+    "the shoppers",
+    "the locals",
+    "the supporters",
+    "the group",
+    "the art lovers",
+    "the engineers",
+    "the bystanders",
+    "the class",
+    "the young people",
+    "the commuters",
+    "the observers",
+];
+
+const AUDIENCE_VERBS: &[&str] = &[
+    "watching the show",
+    "watching a demo",
+    "listening to the talk",
+    "watching the singer",
+    "watching the performance",
+    "enjoying the concert",
+    "watching the magic trick",
+    "following the lecture",
+    "watching the match",
+    "looking at the exhibit",
+    "watching the presentation",
+    "listening to the band",
+    "watching the dancers",
+    "watching the cooking demo",
+    "admiring the painting",
+    "watching the robot",
+    "watching the speech",
+    "listening to the pianist",
+    "watching the juggler",
+    "watching the fish",
+    "watching the game",
+    "watching the film",
+    "following the tour guide",
+    "watching the chess game",
+    "watching the model train",
+    "listening to the poet",
+    "watching the auction",
+    "watching the acrobats",
+    "watching the announcement",
+    "watching the fireworks",
+];
+
+/// The landmark kinds of a topology.
+pub fn landmarks(topology: Topology) -> &'static [LandmarkKind] {
+    match topology {
+        Topology::Queue => QUEUE_LANDMARKS,
+        Topology::Conversation => CONVERSATION_LANDMARKS,
+        Topology::Audience => AUDIENCE_LANDMARKS,
+    }
+}
+
+/// The subject descriptions of a topology.
+pub fn subjects(topology: Topology) -> &'static [&'static str] {
+    match topology {
+        Topology::Queue => QUEUE_SUBJECTS,
+        Topology::Conversation => CONVERSATION_SUBJECTS,
+        Topology::Audience => AUDIENCE_SUBJECTS,
+    }
+}
+
+/// The activities of a topology, as gerund phrases.
+pub fn verbs(topology: Topology) -> &'static [&'static str] {
+    match topology {
+        Topology::Queue => QUEUE_VERBS,
+        Topology::Conversation => CONVERSATION_VERBS,
+        Topology::Audience => AUDIENCE_VERBS,
+    }
+}
+
+/// The four templates of a topology; `{s}` subject, `{v}` verb, `{l}` location phrase.
+pub fn templates(topology: Topology) -> [&'static str; 4] {
+    match topology {
+        Topology::Queue => [
+            "Join the queue {l}.",
+            "Get in line with {s} {v} {l}.",
+            "Please line up behind {s} {v} {l}.",
+            "Take your place at the end of the line of {s} {v} {l}.",
+        ],
+        Topology::Conversation => [
+            "Join the conversation {l}.",
+            "Go and join {s} {v} {l}.",
+            "Please join {s} who are {v} {l}.",
+            "Walk over to {s} {v} {l} and join in.",
+        ],
+        Topology::Audience => {
+            ["Join the audience {l}.", "Join {s} {v} {l}.", "Find a spot among {s} {v} {l}.", "Stand with {s} {v} {l}."]
+        }
+    }
+}
+
+/// Picks an element uniformly.
+pub(crate) fn pick<'a, T, R: Rng + ?Sized>(rng: &mut R, items: &'a [T]) -> &'a T {
+    &items[rng.random_range(0..items.len())]
+}
+
+/// An instruction for a group of `topology` at the landmark `kind`.
+pub fn instruction<R: Rng + ?Sized>(rng: &mut R, topology: Topology, kind: &LandmarkKind) -> String {
+    let template = *pick(rng, &templates(topology));
+    let subject = *pick::<&str, R>(rng, subjects(topology));
+    let verb = *pick::<&str, R>(rng, verbs(topology));
+    template.replace("{s}", subject).replace("{v}", verb).replace("{l}", kind.phrase)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn pools_have_the_papers_sizes_and_no_repeats() {
+        let mut phrases = HashSet::new();
+        for t in Topology::ALL {
+            assert_eq!(landmarks(t).len(), 20, "{t}");
+            assert_eq!(subjects(t).len(), 30, "{t}");
+            assert_eq!(verbs(t).len(), 30, "{t}");
+            assert_eq!(subjects(t).iter().collect::<HashSet<_>>().len(), 30, "{t} subjects repeat");
+            assert_eq!(verbs(t).iter().collect::<HashSet<_>>().len(), 30, "{t} verbs repeat");
+            for k in landmarks(t) {
+                assert!(k.phrase.ends_with(k.label), "{k:?}");
+                phrases.insert(k.phrase);
+            }
+        }
+        assert_eq!(phrases.len(), 60, "60 distinct location phrases");
+    }
+}

@@ -1,0 +1,387 @@
+//! Simulated group-joining scenes (the paper's section "Goal Prediction": training
+//! scenes from the three attention topologies with bystanders, perturbations and random
+//! obstacles; 10,000 train / 2,000 validation).
+//!
+//! [`simulate`] makes one `groupjoin.scene/1` scene with truth: a target group
+//! ([`formation`]: queue, conversation or audience) at its landmark, distractor groups at
+//! their own landmarks, bystanders, random obstacles that avoid people, position and
+//! facing noise, a robot some metres away, and an instruction ([`language`]) that names the
+//! target's landmark. The joiner slot each formation leaves open is kept as
+//! `truth.joiner`, and a scene is only accepted when that pose is valid by the rules of
+//! `metrics.md` after all the noise, so every scene has at least one valid joining pose.
+//!
+//! Randomness is passed in; [`write_dataset`] seeds scene `i` of a set as
+//! `ChaCha8Rng::seed_from_u64(seed)` on stream `i`, so any scene can be regenerated alone.
+//!
+//! ```
+//! use groupjoin_sim::{simulate, SimParams};
+//! use rand::SeedableRng;
+//!
+//! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+//! let scene = simulate(&mut rng, &SimParams::default(), "sim_0")?;
+//! let truth = scene.truth.as_ref().unwrap();
+//! assert!(truth.group.len() >= 2 && truth.joiner.is_some());
+//! assert!(scene.validate().is_ok());
+//! # Ok::<(), groupjoin_sim::SimError>(())
+//! ```
+
+pub mod formation;
+pub mod language;
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use groupjoin_eval::validity::Judge;
+use groupjoin_geometry::math::{Point2, heading_of};
+use groupjoin_geometry::{Obstacle, Pose2};
+use groupjoin_scene::{Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth, XY};
+use rand::seq::SliceRandom;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::formation::Formation;
+use crate::language::LandmarkKind;
+
+/// Everything that can go wrong simulating.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// No acceptable scene was found in the allotted attempts (the parameters leave too
+    /// little room; loosen them).
+    #[error("no valid scene after {attempts} attempts")]
+    NoScene {
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// A parameter is out of range.
+    #[error("parameter {name}: {reason}")]
+    InvalidParam {
+        /// The parameter.
+        name: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
+    /// Writing a scene failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with [`SimError`].
+pub type Result<T, E = SimError> = std::result::Result<T, E>;
+
+/// Settings of the simulator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimParams {
+    /// Topologies the target is drawn from, uniformly (default: all three).
+    pub topologies: Vec<Topology>,
+    /// Most distractor groups (default: `2`).
+    pub max_distractors: usize,
+    /// Most bystanders (default: `4`).
+    pub max_bystanders: usize,
+    /// Most random obstacles (default: `3`).
+    pub max_obstacles: usize,
+    /// Standard deviation of the position noise on people, metres (default: `0.04`).
+    pub position_noise: f64,
+    /// Standard deviation of the facing noise, radians (default: `0.12`).
+    pub yaw_noise: f64,
+    /// Robot footprint radius (default: `0.3`).
+    pub robot_radius: f64,
+    /// Attempts before giving up on a scene (default: `200`).
+    pub max_attempts: usize,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self {
+            topologies: Topology::ALL.to_vec(),
+            max_distractors: 2,
+            max_bystanders: 4,
+            max_obstacles: 3,
+            position_noise: 0.04,
+            yaw_noise: 0.12,
+            robot_radius: 0.3,
+            max_attempts: 200,
+        }
+    }
+}
+
+impl SimParams {
+    fn check(&self) -> Result<()> {
+        let bad = |name, reason| Err(SimError::InvalidParam { name, reason });
+        if self.topologies.is_empty() {
+            return bad("topologies", "must not be empty");
+        }
+        if !(self.position_noise.is_finite() && self.position_noise >= 0.0) {
+            return bad("position_noise", "must be a finite number >= 0");
+        }
+        if !(self.yaw_noise.is_finite() && self.yaw_noise >= 0.0) {
+            return bad("yaw_noise", "must be a finite number >= 0");
+        }
+        if !(self.robot_radius.is_finite() && self.robot_radius > 0.0) {
+            return bad("robot_radius", "must be > 0");
+        }
+        if self.max_attempts == 0 {
+            return bad("max_attempts", "must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+/// A random formation of `topology` with a random size.
+pub fn random_formation<R: Rng + ?Sized>(rng: &mut R, topology: Topology) -> Formation {
+    match topology {
+        Topology::Queue => {
+            let n = rng.random_range(2..=8);
+            formation::queue(rng, n)
+        }
+        Topology::Conversation => {
+            let n = rng.random_range(2..=9);
+            formation::conversation(rng, n)
+        }
+        Topology::Audience => {
+            let n = rng.random_range(2..=12);
+            formation::audience(rng, n)
+        }
+    }
+}
+
+struct Draft {
+    groups: Vec<(Formation, &'static LandmarkKind)>,
+    bystanders: Vec<(Point2, f64)>,
+    obstacles: Vec<Obstacle>,
+    specs: Vec<ObstacleSpec>,
+}
+
+impl Draft {
+    fn people(&self) -> impl Iterator<Item = Point2> + '_ {
+        self.groups.iter().flat_map(|(f, _)| f.members.iter().map(|m| m.0)).chain(self.bystanders.iter().map(|b| b.0))
+    }
+
+    fn clear_of_people(&self, p: &Point2, d: f64) -> bool {
+        self.people().all(|q| (q - p).norm() >= d)
+    }
+
+    fn clear_of_obstacles(&self, p: &Point2, d: f64) -> bool {
+        self.obstacles.iter().all(|o| o.distance(p) >= d)
+    }
+}
+
+/// Simulates one scene named `name`.
+///
+/// # Errors
+/// [`SimError::InvalidParam`] for bad settings, [`SimError::NoScene`] when no valid scene
+/// was found in `params.max_attempts` tries.
+pub fn simulate<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name: &str) -> Result<Scene> {
+    params.check()?;
+    // The topology is drawn once, so that rejections do not skew the mix.
+    let topology = *language::pick(rng, &params.topologies);
+    for _ in 0..params.max_attempts {
+        if let Some(scene) = attempt(rng, params, topology, name) {
+            return Ok(scene);
+        }
+    }
+    Err(SimError::NoScene { attempts: params.max_attempts })
+}
+
+fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, name: &str) -> Option<Scene> {
+    let kind = language::pick(rng, language::landmarks(topology));
+    let place = Pose2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-PI..PI));
+    let target = random_formation(rng, topology).placed(&place);
+    let centre = target.centroid();
+    let mut draft =
+        Draft { groups: vec![(target, kind)], bystanders: Vec::new(), obstacles: Vec::new(), specs: Vec::new() };
+    let landmark_obstacle = |outline: &[Point2]| Obstacle::polygon(outline.to_vec()).ok();
+    if !formation_fits(&draft, 0) {
+        return None;
+    }
+
+    for _ in 0..rng.random_range(0..=params.max_distractors) {
+        for _ in 0..20 {
+            let t = Topology::ALL[rng.random_range(0..3)];
+            let k = language::pick(rng, language::landmarks(t));
+            if draft.groups.iter().any(|(_, used)| used.label == k.label) {
+                continue;
+            }
+            let bearing = rng.random_range(0.0..std::f64::consts::TAU);
+            let dist = rng.random_range(4.5..8.0);
+            let at =
+                Pose2::new(centre.x + dist * bearing.cos(), centre.y + dist * bearing.sin(), rng.random_range(-PI..PI));
+            let f = random_formation(rng, t).placed(&at);
+            let far = f.members.iter().all(|m| draft.clear_of_people(&m.0, 1.8))
+                && f.landmark.iter().all(|v| draft.clear_of_people(v, 1.0))
+                && draft
+                    .groups
+                    .iter()
+                    .all(|(g, _)| g.landmark.iter().all(|v| f.members.iter().all(|m| (m.0 - v).norm() > 1.0)));
+            if far {
+                draft.groups.push((f, k));
+                break;
+            }
+        }
+    }
+    for (f, _) in &draft.groups {
+        draft.obstacles.push(landmark_obstacle(&f.landmark)?);
+        draft.specs.push(ObstacleSpec::Polygon(f.landmark.iter().map(|p| [p.x, p.y]).collect()));
+    }
+    if !(0..draft.groups.len()).all(|g| formation_fits(&draft, g)) {
+        return None;
+    }
+
+    let joiner = draft.groups[0].0.joiner;
+    for _ in 0..rng.random_range(0..=params.max_bystanders) {
+        for _ in 0..20 {
+            let p = centre + random_offset(rng, 1.5, 7.0);
+            if draft.clear_of_people(&p, 1.0)
+                && (p - joiner.position()).norm() > 0.9
+                && draft.clear_of_obstacles(&p, 0.4)
+            {
+                draft.bystanders.push((p, rng.random_range(-PI..PI)));
+                break;
+            }
+        }
+    }
+    for _ in 0..rng.random_range(0..=params.max_obstacles) {
+        for _ in 0..20 {
+            let c = centre + random_offset(rng, 1.5, 6.0);
+            let (obstacle, spec) = if rng.random_bool(0.5) {
+                let r = rng.random_range(0.2..0.5);
+                (Obstacle::circle(c, r).ok()?, ObstacleSpec::Circle(groupjoin_scene::CircleSpec { x: c.x, y: c.y, r }))
+            } else {
+                let v = formation::rect(
+                    c,
+                    rng.random_range(0.4..1.2),
+                    rng.random_range(0.4..1.2),
+                    rng.random_range(0.0..PI),
+                );
+                (Obstacle::polygon(v.clone()).ok()?, ObstacleSpec::Polygon(v.iter().map(|p| [p.x, p.y]).collect()))
+            };
+            let clear = draft.people().all(|q| obstacle.distance(&q) >= 0.5)
+                && obstacle.distance(&joiner.position()) >= params.robot_radius + 0.2;
+            if clear {
+                draft.obstacles.push(obstacle);
+                draft.specs.push(spec);
+                break;
+            }
+        }
+    }
+
+    // Noise on everyone the robot observes; the joiner is where a person would stand.
+    let pos_noise = Normal::new(0.0, params.position_noise).ok()?;
+    let yaw_noise = Normal::new(0.0, params.yaw_noise).ok()?;
+    let jitter = |(p, yaw): (Point2, f64), rng: &mut R| {
+        (Point2::new(p.x + pos_noise.sample(rng), p.y + pos_noise.sample(rng)), yaw + yaw_noise.sample(rng))
+    };
+    for (f, _) in draft.groups.iter_mut() {
+        for m in f.members.iter_mut() {
+            *m = jitter(*m, rng);
+        }
+    }
+    for b in draft.bystanders.iter_mut() {
+        *b = jitter(*b, rng);
+    }
+
+    // The robot: a few metres from the target, in free space, looking at it.
+    let mut robot = None;
+    for _ in 0..30 {
+        let p = centre + random_offset(rng, 3.0, 6.0);
+        if draft.clear_of_people(&p, 0.8) && draft.clear_of_obstacles(&p, params.robot_radius + 0.1) {
+            let yaw = heading_of(&(centre - p)).unwrap_or(0.0) + rng.random_range(-0.3..0.3);
+            robot = Some(RobotSpec {
+                x: p.x,
+                y: p.y,
+                yaw: groupjoin_geometry::math::normalize_angle(yaw),
+                radius: params.robot_radius,
+            });
+            break;
+        }
+    }
+    let robot = robot?;
+
+    // Ids: a random permutation, so the target is not always 0..n.
+    let total = draft.people().count();
+    let mut ids: Vec<u32> = (0..total as u32).collect();
+    ids.shuffle(rng);
+    let mut people = Vec::with_capacity(total);
+    let mut group_ids = Vec::new();
+    let mut next = 0;
+    for (g, (f, _)) in draft.groups.iter().enumerate() {
+        for m in &f.members {
+            if g == 0 {
+                group_ids.push(ids[next]);
+            }
+            people.push(person(ids[next], *m));
+            next += 1;
+        }
+    }
+    for b in &draft.bystanders {
+        people.push(person(ids[next], *b));
+        next += 1;
+    }
+    people.sort_by_key(|p| p.id);
+
+    let (target, kind) = &draft.groups[0];
+    let mut scene = Scene::new(name, language::instruction(rng, topology, kind), robot, people);
+    scene.obstacles = draft.specs.clone();
+    scene.landmarks = draft
+        .groups
+        .iter()
+        .map(|(f, k)| Landmark { label: k.label.to_owned(), polygon: f.landmark.iter().map(|p| [p.x, p.y]).collect() })
+        .collect();
+    scene.truth = Some(Truth {
+        group: group_ids.clone(),
+        topology,
+        queue_head: (topology == Topology::Queue).then(|| group_ids[0]),
+        focal: target.focal.map(|f| XY { x: f.x, y: f.y }),
+        joiner: Some(PoseSpec { x: joiner.x, y: joiner.y, yaw: joiner.yaw }),
+    });
+    if scene.validate().is_err() {
+        return None;
+    }
+    let judge = Judge::from_scene(&scene).ok()?;
+    judge.judge(&joiner).pose().then_some(scene)
+}
+
+/// True when the members of group `g` stay clear of every obstacle and landmark.
+fn formation_fits(draft: &Draft, g: usize) -> bool {
+    let (f, _) = &draft.groups[g];
+    let own = Obstacle::polygon(f.landmark.clone()).ok();
+    let clear = |p: &Point2| own.as_ref().is_none_or(|o| o.distance(p) >= 0.3) && draft.clear_of_obstacles(p, 0.3);
+    f.members.iter().all(|m| clear(&m.0)) && clear(&f.joiner.position())
+}
+
+fn random_offset<R: Rng + ?Sized>(rng: &mut R, min: f64, max: f64) -> groupjoin_geometry::math::Vector2 {
+    let a = rng.random_range(0.0..std::f64::consts::TAU);
+    let r = rng.random_range(min..max);
+    groupjoin_geometry::math::Vector2::new(r * a.cos(), r * a.sin())
+}
+
+fn person(id: u32, (p, yaw): (Point2, f64)) -> PersonSpec {
+    PersonSpec { id, x: Some(p.x), y: Some(p.y), yaw: Some(groupjoin_geometry::math::normalize_angle(yaw)), bbox: None }
+}
+
+/// Writes `count` scenes `{prefix}{i:05}.json` into `dir`, scene `i` seeded from `seed`
+/// on stream `i`.
+pub fn write_dataset(dir: &Path, prefix: &str, count: usize, seed: u64, params: &SimParams) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| SimError::Io { path: dir.to_owned(), source })?;
+    for i in 0..count {
+        let scene = scene_at(seed, i, prefix, params)?;
+        let path = dir.join(format!("{}.json", scene.name));
+        let text = serde_json::to_string(&scene).expect("a scene serialises");
+        std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
+    }
+    Ok(())
+}
+
+/// Scene `i` of the set with `seed`, exactly as [`write_dataset`] writes it.
+pub fn scene_at(seed: u64, i: usize, prefix: &str, params: &SimParams) -> Result<Scene> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(i as u64);
+    simulate(&mut rng, params, &format!("{prefix}{i:05}"))
+}
