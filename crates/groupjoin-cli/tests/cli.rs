@@ -37,3 +37,61 @@ fn help_explains_the_commands() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("hypotheses") && text.contains("eval"), "{text}");
 }
+
+fn weights() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/regression")
+}
+
+#[test]
+fn simulate_then_join_with_both_baselines_then_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = dir.path().join("scenes");
+    let out = bin().args(["simulate", "--count", "4", "--seed", "11", "--out"]).arg(&scenes).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let files: Vec<PathBuf> = (0..4).map(|i| scenes.join(format!("sim_{i:05}.json"))).collect();
+    for method in ["handcrafted", "regression"] {
+        let out = bin()
+            .args(["join", "--method", method, "--oracle-group", "--samples", "3", "--regression"])
+            .arg(weights())
+            .args(&files)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{method}: {}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<serde_json::Value> = stdout.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(lines.len(), 4);
+        for (i, v) in lines.iter().enumerate() {
+            assert_eq!(v["schema"], "groupjoin.result/1");
+            assert_eq!(v["scene"], format!("sim_{i:05}"), "results come in the order given");
+            assert_eq!(v["poses"].as_array().unwrap().len(), 3, "{method}: --samples 3 gives 3 poses");
+        }
+        let results = dir.path().join(format!("{method}.jsonl"));
+        std::fs::write(&results, &stdout).unwrap();
+        let out = bin()
+            .args(["eval", "poses", "--samples", "3", "--scenes"])
+            .arg(&scenes)
+            .arg("--results")
+            .arg(&results)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let table = String::from_utf8(out.stdout).unwrap();
+        assert!(table.contains("| overall | 4 |"), "{table}");
+    }
+}
+
+#[test]
+fn join_refuses_what_it_cannot_do() {
+    let out = bin().args(["join", "--method", "handcrafted"]).arg(sample()).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--oracle-group"));
+    // The sample RGB-D scene has bbox-only people: placed from depth, then joined.
+    let out = bin().args(["join", "--method", "handcrafted", "--oracle-group"]).arg(sample()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["group"], serde_json::json!([0, 1, 2, 3]));
+    let pose = &v["poses"][0];
+    // Behind the tail (person 3 at about (4.6, -0.92)), facing along the queue (+y).
+    assert!((pose["x"].as_f64().unwrap() - 4.6).abs() < 0.3 && pose["y"].as_f64().unwrap() < -1.3, "{v}");
+    assert!((pose["yaw"].as_f64().unwrap() - std::f64::consts::FRAC_PI_2).abs() < 0.5, "{v}");
+}

@@ -52,6 +52,8 @@ pub struct Frame {
     pub people: Vec<Person>,
     /// Annotated groups of size >= 2, restricted to people with a position.
     pub groups: Vec<Vec<PersonId>>,
+    /// For each of `groups`: true when every annotated member has a position.
+    pub complete: Vec<bool>,
     /// Annotated groups dropped because fewer than two members have a position.
     pub dropped_groups: usize,
 }
@@ -98,18 +100,28 @@ impl Dataset {
                 people.push(Person::new(p.id, Point2::new(p.x, p.y), p.theta));
             }
             let mut groups = Vec::with_capacity(rf.groups.len());
+            let mut complete = Vec::with_capacity(rf.groups.len());
             let mut dropped = 0;
             for g in rf.groups {
+                let annotated = g.len();
                 let mut kept: Vec<PersonId> = g.into_iter().filter(|id| people.iter().any(|p| p.id == *id)).collect();
                 kept.sort_unstable();
                 kept.dedup();
                 if kept.len() >= 2 {
+                    complete.push(kept.len() == annotated);
                     groups.push(kept);
                 } else {
                     dropped += 1;
                 }
             }
-            frames.push(Frame { frame: rf.frame, sequence: rf.sequence, people, groups, dropped_groups: dropped });
+            frames.push(Frame {
+                frame: rf.frame,
+                sequence: rf.sequence,
+                people,
+                groups,
+                complete,
+                dropped_groups: dropped,
+            });
         }
         Ok(Self { name: raw.dataset, units: raw.units, path: path.to_owned(), frames })
     }
@@ -121,4 +133,62 @@ impl Dataset {
             .map(|f| Self::load(dir.as_ref().join(f)))
             .collect()
     }
+}
+
+/// Leave-one-out joining scenes from a dataset (`metrics.md`, "Real people are looser
+/// than these rules"): for every annotated group of three or more whose members all have
+/// a position and a facing (the datasets' README counts the same candidates), and for
+/// every member, a conversation scene without that
+/// member, whose truth is the rest and whose `truth.joiner` is where the member really
+/// stood. Everyone else in the frame stays as a bystander. Positions are converted from
+/// the datasets' centimetres to metres; the robot (whose pose no rule reads) is placed
+/// 4 m from the group.
+pub fn leave_one_out_scenes(dataset: &Dataset) -> Vec<groupjoin_scene::Scene> {
+    use groupjoin_scene::{PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth};
+    const CM: f64 = 0.01;
+    let mut out = Vec::new();
+    for f in &dataset.frames {
+        for (g, group) in f.groups.iter().enumerate() {
+            let members: Vec<&Person> = group.iter().filter_map(|id| f.people.iter().find(|p| p.id == *id)).collect();
+            if !f.complete[g] || members.len() < 3 || members.iter().any(|p| p.yaw.is_none()) {
+                continue;
+            }
+            for held in &members {
+                let people: Vec<PersonSpec> = f
+                    .people
+                    .iter()
+                    .filter(|p| p.id != held.id)
+                    .map(|p| PersonSpec {
+                        id: p.id,
+                        x: Some(p.position.x * CM),
+                        y: Some(p.position.y * CM),
+                        yaw: p.yaw,
+                        bbox: None,
+                    })
+                    .collect();
+                let rest: Vec<PersonId> = group.iter().copied().filter(|id| *id != held.id).collect();
+                let n = members.len() as f64;
+                let (cx, cy) = (
+                    members.iter().map(|p| p.position.x).sum::<f64>() / n * CM,
+                    members.iter().map(|p| p.position.y).sum::<f64>() / n * CM,
+                );
+                let robot = RobotSpec { x: cx + 4.0, y: cy, yaw: std::f64::consts::PI, radius: 0.3 };
+                let name = format!("{}_{}_f{}_g{}_p{}", dataset.name, f.sequence, f.frame, g, held.id);
+                let mut scene = Scene::new(name, "Join the conversation.", robot, people);
+                scene.truth = Some(Truth {
+                    group: rest,
+                    topology: Topology::Conversation,
+                    queue_head: None,
+                    focal: None,
+                    joiner: Some(PoseSpec {
+                        x: held.position.x * CM,
+                        y: held.position.y * CM,
+                        yaw: held.yaw.unwrap_or(0.0),
+                    }),
+                });
+                out.push(scene);
+            }
+        }
+    }
+    out
 }

@@ -23,6 +23,7 @@ fn groups_keep_only_people_with_positions() {
     assert_eq!(ds.name, "Mini");
     let f = &ds.frames[0];
     assert_eq!(f.groups, vec![vec![1, 2]]);
+    assert_eq!(f.complete, vec![false], "member 9 has no position");
     assert_eq!(f.dropped_groups, 1, "[3, 8] has one member with a position");
     assert_eq!(f.people[2].yaw, None);
 }
