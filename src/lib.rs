@@ -8,7 +8,8 @@
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
 //! - [`partition`]: candidate groups by recursive spectral bisection;
 //! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets;
-//! - [`sim`]: simulated queues, conversations and audiences with instructions.
+//! - [`sim`]: simulated queues, conversations and audiences with instructions;
+//! - [`text`]: sentence embeddings of instructions (frozen all-MiniLM-L6-v2).
 //!
 //! ```
 //! use groupjoin::prelude::*;
@@ -24,6 +25,7 @@ pub use groupjoin_geometry as geometry;
 pub use groupjoin_partition as partition;
 pub use groupjoin_scene as scene;
 pub use groupjoin_sim as sim;
+pub use groupjoin_text as text;
 
 /// The types most users need, from every crate.
 pub mod prelude {
