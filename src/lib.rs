@@ -6,6 +6,7 @@
 //!
 //! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
+//! - [`goal`]: the goal decoder (energy-orientation map of joining poses);
 //! - [`partition`]: candidate groups by recursive spectral bisection;
 //! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets;
 //! - [`sim`]: simulated queues, conversations and audiences with instructions;
@@ -22,6 +23,7 @@
 
 pub use groupjoin_eval as eval;
 pub use groupjoin_geometry as geometry;
+pub use groupjoin_goal as goal;
 pub use groupjoin_partition as partition;
 pub use groupjoin_scene as scene;
 pub use groupjoin_sim as sim;

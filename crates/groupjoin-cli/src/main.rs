@@ -10,13 +10,15 @@ use groupjoin::eval::baselines::{OracleInput, Regression};
 use groupjoin::eval::fformation::Dataset;
 use groupjoin::eval::fformation::leave_one_out_scenes;
 use groupjoin::eval::hypotheses::{markdown_table, recall_rows, weight_rows};
-use groupjoin::eval::poses::{Baseline, score_baseline, score_results};
+use groupjoin::eval::poses::{Baseline, GoalPredictor, name_hash, score, score_baseline, score_results};
 use groupjoin::eval::table::{MARKDOWN_HEADER, markdown};
 use groupjoin::geometry::PlacementParams;
 use groupjoin::geometry::Pose2;
+use groupjoin::goal::GoalModel;
 use groupjoin::partition::hypotheses;
 use groupjoin::scene::LoadedScene;
 use groupjoin::scene::{JoinResult, RESULT_SCHEMA, ResultPose, Scene, Timing};
+use groupjoin::text::TextEncoder;
 use serde::Serialize;
 
 /// Robot group joining from language: which people form the group, and where to stand.
@@ -59,15 +61,17 @@ enum Command {
     /// order. A scene that fails is reported on standard error; the others still run and
     /// the exit status is non-zero at the end.
     Join {
-        /// The joining-pose predictor: handcrafted or regression (the paper's
-        /// oracle-group baselines); the trained pipeline (model) comes with the facade.
+        /// The joining-pose predictor: model (the trained goal decoder), handcrafted or
+        /// regression (the paper's oracle-group baselines).
         #[arg(long, default_value = "model")]
         method: String,
         /// Use the scene's truth.group as the group instead of grounding it.
         #[arg(long)]
         oracle_group: bool,
-        /// Poses per scene (samples); the baselines repeat their one pose.
-        #[arg(long, default_value_t = 1)]
+        /// Poses per scene sampled from the predicted distribution (repeats allowed); 0
+        /// gives the distinct low-energy modes, lowest first. The baselines repeat their one
+        /// pose.
+        #[arg(long, default_value_t = 0)]
         samples: usize,
         /// Seed for sampling.
         #[arg(long, default_value_t = 0)]
@@ -78,6 +82,12 @@ enum Command {
         /// The regression baseline's weights.
         #[arg(long, default_value = "weights/regression")]
         regression: PathBuf,
+        /// The goal decoder's weights.
+        #[arg(long, default_value = "weights/goal")]
+        goal: PathBuf,
+        /// The text encoder's weights.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
         /// Scene files.
         #[arg(required = true)]
         scenes: Vec<PathBuf>,
@@ -92,6 +102,45 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum TrainCommand {
+    /// Train the goal decoder on simulated scenes (energy target: signed distance to the
+    /// region the validity rules accept; see groupjoin-eval's goal_targets). Checkpoints and
+    /// log.jsonl go to --run; a rerun resumes from the newest checkpoint. The final weights
+    /// are written to --out.
+    Goal {
+        /// Training scenes.
+        #[arg(long)]
+        train: PathBuf,
+        /// Validation scenes (the first --val-count are scored after every epoch).
+        #[arg(long)]
+        val: PathBuf,
+        /// Validation scenes scored per epoch.
+        #[arg(long, default_value_t = 300)]
+        val_count: usize,
+        /// Use only the first N training scenes.
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Epochs.
+        #[arg(long, default_value_t = 12)]
+        epochs: usize,
+        /// Mini-batch size.
+        #[arg(long, default_value_t = 32)]
+        batch: usize,
+        /// Learning rate.
+        #[arg(long, default_value_t = 2e-3)]
+        lr: f64,
+        /// Seed (initialisation and shuffling).
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Run directory for checkpoints and the log.
+        #[arg(long, default_value = "runs/goal")]
+        run: PathBuf,
+        /// Where the final weights go.
+        #[arg(long, default_value = "weights/goal")]
+        out: PathBuf,
+        /// The text encoder.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
+    },
     /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
     /// training set) and write weights/regression.
     Regression {
@@ -119,15 +168,25 @@ enum EvalCommand {
         /// Results to score (JSON Lines), matched to scenes by name.
         #[arg(long)]
         results: Option<PathBuf>,
-        /// Baselines to score: handcrafted, regression, real (the recorded joiner).
+        /// Methods to score: model (the goal decoder, sampled, and its lowest mode),
+        /// handcrafted, regression, real (the recorded joiner).
         #[arg(long, value_delimiter = ',')]
         method: Vec<String>,
         /// Samples per scene.
         #[arg(long, default_value_t = 10)]
         samples: usize,
+        /// Sampling seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// The regression baseline's weights.
         #[arg(long, default_value = "weights/regression")]
         regression: PathBuf,
+        /// The goal decoder's weights.
+        #[arg(long, default_value = "weights/goal")]
+        goal: PathBuf,
+        /// The text encoder's weights.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
     },
     /// The baselines on leave-one-out scenes from the real F-formation recordings (a
     /// member of a group of 3 or more removed; truth = the rest), next to the held-out
@@ -142,6 +201,12 @@ enum EvalCommand {
         /// Also write the leave-one-out scenes here.
         #[arg(long)]
         write: Option<PathBuf>,
+        /// Also score the goal decoder (its lowest-energy mode) from these weights.
+        #[arg(long)]
+        goal: Option<PathBuf>,
+        /// The text encoder's weights.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
     },
     /// Draw the validity map of scenes with truth as PNG: green where the rules of
     /// metrics.md accept a pose (with the heading the rule asks for), the members blue,
@@ -190,9 +255,32 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("wrote {count} scenes to {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Join { method, oracle_group, samples, seed: _, png, regression, scenes } => {
-            join_cmd(&method, oracle_group, samples, png.as_deref(), &regression, &scenes)
+        Command::Join { method, oracle_group, samples, seed, png, regression, goal, text, scenes } => {
+            let args = JoinArgs {
+                method: &method,
+                oracle: oracle_group,
+                samples,
+                seed,
+                png: png.as_deref(),
+                regression: &regression,
+                goal: &goal,
+                text: &text,
+            };
+            join_cmd(&args, &scenes)
         }
+        Command::Train(TrainCommand::Goal {
+            train,
+            val,
+            val_count,
+            limit,
+            epochs,
+            batch,
+            lr,
+            seed,
+            run,
+            out,
+            text,
+        }) => train_goal(&train, &val, val_count, limit, epochs, batch, lr, seed, &run, &out, &text),
         Command::Train(TrainCommand::Regression { data, out, ridge }) => {
             let scenes = load_dir(&data)?;
             let examples: Vec<_> = scenes
@@ -208,7 +296,7 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("fitted sizes {sizes:?} on {} examples; wrote {}", examples.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Eval(EvalCommand::Poses { scenes, results, method, samples, regression }) => {
+        Command::Eval(EvalCommand::Poses { scenes, results, method, samples, seed, regression, goal, text }) => {
             let scenes = load_dir(&scenes)?;
             print!("{MARKDOWN_HEADER}");
             if let Some(path) = results {
@@ -222,6 +310,16 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
                 print!("{}", markdown(&path.display().to_string(), &report.rows));
             }
             for name in &method {
+                if name == "model" {
+                    let goal =
+                        GoalPredictor { model: GoalModel::from_dir(&goal)?, text: TextEncoder::from_dir(&text)? };
+                    let report = score(&scenes, samples, |s| goal.poses(s, samples, true, seed).unwrap_or_default())?;
+                    print!("{}", markdown("model", &report.rows));
+                    eprintln!("model: rules broken by the first sample: {:?}", report.broken);
+                    let modes = score(&scenes, 1, |s| goal.poses(s, 1, false, seed).unwrap_or_default())?;
+                    print!("{}", markdown("model (lowest-energy mode)", &modes.rows));
+                    continue;
+                }
                 let baseline = baseline(name, &regression)?;
                 let report = score_baseline(&scenes, samples, &baseline)?;
                 print!("{}", markdown(name, &report.rows));
@@ -229,18 +327,24 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Eval(EvalCommand::Loo { data, regression, write }) => {
+        Command::Eval(EvalCommand::Loo { data, regression, write, goal, text }) => {
             let datasets = Dataset::load_dir(&data)?;
             let mut table = String::from(
-                "| dataset | method | scenes | position % | orientation % | pose % | median to real (m) | within 0.5 m |\n|---|---|---|---|---|---|---|---|\n",
+                "| dataset | method | scenes | position % | orientation % | pose % | median to real (m) | within 0.5 m | best of top 3 (m) |\n|---|---|---|---|---|---|---|---|---|\n",
             );
+            let goal = match goal {
+                Some(dir) => {
+                    Some(GoalPredictor { model: GoalModel::from_dir(&dir)?, text: TextEncoder::from_dir(&text)? })
+                }
+                None => None,
+            };
             let mut all = Vec::new();
             for ds in &datasets {
                 let scenes = leave_one_out_scenes(ds);
-                loo_rows(&mut table, &ds.name, &scenes, &regression)?;
+                loo_rows(&mut table, &ds.name, &scenes, &regression, goal.as_ref())?;
                 all.extend(scenes);
             }
-            loo_rows(&mut table, "all", &all, &regression)?;
+            loo_rows(&mut table, "all", &all, &regression, goal.as_ref())?;
             print!("{table}");
             if let Some(dir) = write {
                 std::fs::create_dir_all(&dir)?;
@@ -287,22 +391,133 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
     }
 }
 
-fn loo_rows(table: &mut String, name: &str, scenes: &[Scene], regression: &Path) -> anyhow::Result<()> {
-    for method in ["handcrafted", "regression", "real"] {
-        let report = score_baseline(scenes, 1, &baseline(method, regression)?)?;
+fn loo_rows(
+    table: &mut String,
+    name: &str,
+    scenes: &[Scene],
+    regression: &Path,
+    goal: Option<&GoalPredictor>,
+) -> anyhow::Result<()> {
+    let methods: &[&str] = if goal.is_some() {
+        &["model", "handcrafted", "regression", "real"]
+    } else {
+        &["handcrafted", "regression", "real"]
+    };
+    for &method in methods {
+        let report = match (method, goal) {
+            // The lowest-energy mode is scored; the top 3 modes give the best-of-3 distance.
+            ("model", Some(g)) => score(scenes, 1, |s| g.poses(s, 3, false, 0).unwrap_or_default())?,
+            _ => score_baseline(scenes, 1, &baseline(method, regression)?)?,
+        };
         let all = report.rows.last().expect("an overall row");
         let a = report.agreement;
         table.push_str(&format!(
-            "| {name} | {method} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.1} % |\n",
+            "| {name} | {method} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.1} % | {:.3} |\n",
             all.scenes,
             all.position.mean,
             all.orientation.mean,
             all.pose.mean,
             a.median,
-            100.0 * a.within_half_metre
+            100.0 * a.within_half_metre,
+            a.median_best_of_3
         ));
     }
     Ok(())
+}
+
+#[expect(clippy::too_many_arguments, reason = "one argument per command-line flag")]
+fn train_goal(
+    train: &Path,
+    val: &Path,
+    val_count: usize,
+    limit: Option<usize>,
+    epochs: usize,
+    batch: usize,
+    lr: f64,
+    seed: u64,
+    run: &Path,
+    out: &Path,
+    text: &Path,
+) -> anyhow::Result<ExitCode> {
+    use groupjoin::goal::train::{Sample, TrainOptions};
+    use groupjoin::goal::{Config, GoalModel};
+    let t0 = std::time::Instant::now();
+    let mut train_scenes = load_dir(train)?;
+    if let Some(n) = limit {
+        train_scenes.truncate(n);
+    }
+    // Half the queues also appear as audiences with the same people (see
+    // groupjoin_sim::queue_as_audience): without such pairs the decoder can read the
+    // topology off the geometry alone and would ignore the instruction.
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let mut twins: Vec<Scene> = Vec::new();
+    for s in &train_scenes {
+        if rand::RngExt::random_bool(&mut rng, 0.5) {
+            twins.extend(groupjoin::sim::queue_as_audience(s, &mut rng));
+        }
+    }
+    eprintln!("{} training scenes plus {} queue-as-audience twins", train_scenes.len(), twins.len());
+    train_scenes.extend(twins);
+    let val_scenes: Vec<Scene> = load_dir(val)?.into_iter().take(val_count).collect();
+    let encoder = groupjoin::text::TextEncoder::from_dir(text)?;
+    let cfg = Config::default();
+    let mut cache: std::collections::HashMap<String, Vec<f32>> = std::collections::HashMap::new();
+    let mut unique: Vec<&str> = train_scenes.iter().chain(&val_scenes).map(|s| s.instruction.as_str()).collect();
+    unique.sort_unstable();
+    unique.dedup();
+    for chunk in unique.chunks(64) {
+        for (t, e) in chunk.iter().zip(encoder.encode_batch(chunk)?) {
+            cache.insert((*t).to_owned(), e.embedding);
+        }
+    }
+    eprintln!("embedded {} instructions in {:.1} s", unique.len(), t0.elapsed().as_secs_f64());
+    let samples: Vec<Sample> = train_scenes
+        .iter()
+        .map(|s| groupjoin::eval::goal_targets::goal_sample(s, cache[&s.instruction].clone(), &cfg))
+        .collect::<Result<_, _>>()?;
+    eprintln!("built {} samples in {:.1} s", samples.len(), t0.elapsed().as_secs_f64());
+    let device = groupjoin::goal::candle_core::Device::Cpu;
+    let mut varmap = groupjoin::goal::candle_nn::VarMap::new();
+    let opts = TrainOptions { epochs, batch_size: batch, learning_rate: lr, seed, run_dir: run.to_owned() };
+    let val_inputs: Vec<(Scene, Vec<f32>)> =
+        val_scenes.iter().map(|s| (s.clone(), cache[&s.instruction].clone())).collect();
+    let history = groupjoin::goal::train::train(&cfg, &mut varmap, &samples, &opts, |model, _epoch| {
+        // Pose validity of the lowest-energy mode on the validation slice.
+        let mut ok = 0;
+        for (scene, emb) in &val_inputs {
+            let judge = groupjoin::eval::validity::Judge::from_scene(scene)
+                .map_err(|e| groupjoin::goal::GoalError::Validation(e.to_string()))?;
+            let (m, o, obs) = groupjoin::eval::goal_targets::scene_parts(scene)
+                .map_err(|e| groupjoin::goal::GoalError::Validation(e.to_string()))?;
+            let input = groupjoin::goal::GoalInput {
+                members: &m,
+                others: &o,
+                obstacles: &obs,
+                robot_radius: scene.robot.radius,
+                text: emb,
+            };
+            let f = groupjoin::goal::Features::new(&input, cfg.half, cfg.size, cfg.max_people);
+            let x = groupjoin::goal::batch(&[&f], &[emb.as_slice()], &device)?;
+            let map = groupjoin::goal::energy_map(&model.forward(&x)?.get(0)?, &f, cfg.temperature)?;
+            if map.modes(1).first().is_some_and(|p| judge.judge(&p.pose).pose()) {
+                ok += 1;
+            }
+        }
+        Ok(100.0 * ok as f64 / val_inputs.len().max(1) as f64)
+    })?;
+    std::fs::create_dir_all(out)?;
+    varmap.save(out.join("model.safetensors"))?;
+    std::fs::write(out.join("config.json"), serde_json::to_string_pretty(&cfg)? + "\n")?;
+    GoalModel::from_dir(out)?;
+    eprintln!(
+        "trained {} epochs in {:.1} min; last loss {:.4}, validation {:.2} %; wrote {}",
+        history.len(),
+        t0.elapsed().as_secs_f64() / 60.0,
+        history.last().map_or(f64::NAN, |h| h.0),
+        history.last().map_or(f64::NAN, |h| h.1),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn baseline(name: &str, regression: &Path) -> anyhow::Result<Baseline> {
@@ -340,27 +555,21 @@ fn load_dir(dir: &Path) -> anyhow::Result<Vec<Scene>> {
     paths.iter().map(|p| Ok(with_placed_people(&LoadedScene::load(p)?)?)).collect()
 }
 
-fn join_cmd(
-    method: &str,
-    oracle: bool,
-    samples: usize,
-    png: Option<&Path>,
-    regression: &Path,
-    scenes: &[PathBuf],
-) -> anyhow::Result<ExitCode> {
-    if method == "model" {
+fn join_cmd(args: &JoinArgs<'_>, scenes: &[PathBuf]) -> anyhow::Result<ExitCode> {
+    if !args.oracle {
         anyhow::bail!(
-            "--method model needs the trained pipeline, which is not built yet; use --method handcrafted or regression with --oracle-group"
+            "grounding the group from the instruction needs the ranker, which is not built yet: pass --oracle-group"
         );
     }
-    if !oracle {
-        anyhow::bail!("--method {method} is an oracle-group baseline: pass --oracle-group");
-    }
-    if method == "real" {
+    let goal = if args.method == "model" {
+        Some(GoalPredictor { model: GoalModel::from_dir(args.goal)?, text: TextEncoder::from_dir(args.text)? })
+    } else if args.method == "real" {
         anyhow::bail!("unknown method \"real\": expected model, handcrafted or regression");
-    }
-    let predictor = baseline(method, regression)?;
-    if let Some(dir) = png {
+    } else {
+        None
+    };
+    let predictor = if goal.is_none() { Some(baseline(args.method, args.regression)?) } else { None };
+    if let Some(dir) = args.png {
         std::fs::create_dir_all(dir)?;
     }
     let mut failed = 0;
@@ -373,19 +582,46 @@ fn join_cmd(
                 .as_ref()
                 .ok_or_else(|| format!("{}: truth: --oracle-group needs truth.group", path.display()))?;
             let start = std::time::Instant::now();
-            let pose = predictor.predict(scene);
+            let (poses, map): (Vec<ResultPose>, _) = match (&goal, &predictor) {
+                (Some(goal), _) => {
+                    let map = goal.map(scene).map_err(|e| format!("{}: {e}", path.display()))?;
+                    let picked = if args.samples > 0 {
+                        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
+                            args.seed ^ name_hash(&scene.name),
+                        );
+                        map.sample(args.samples, &mut rng)
+                    } else {
+                        map.modes(5)
+                    };
+                    let poses = picked
+                        .iter()
+                        .map(|p| ResultPose {
+                            x: p.pose.x,
+                            y: p.pose.y,
+                            yaw: p.pose.yaw,
+                            energy: Some(f64::from(p.energy)),
+                        })
+                        .collect();
+                    (poses, Some(map))
+                }
+                (None, Some(b)) => {
+                    let pose = b.predict(scene);
+                    let poses = pose
+                        .map(|p| vec![ResultPose { x: p.x, y: p.y, yaw: p.yaw, energy: None }; args.samples.max(1)])
+                        .unwrap_or_default();
+                    (poses, None)
+                }
+                (None, None) => unreachable!("one predictor is always built"),
+            };
             let ms = start.elapsed().as_secs_f64() * 1e3;
-            let poses: Vec<ResultPose> = pose
-                .map(|p| vec![ResultPose { x: p.x, y: p.y, yaw: p.yaw, energy: None }; samples.max(1)])
-                .unwrap_or_default();
-            if let Some(dir) = png {
-                let picked: Vec<Pose2> = pose.into_iter().collect();
-                groupjoin::eval::picture::validity_map(
-                    scene,
-                    &picked,
-                    &dir.join(format!("{}.{method}.png", scene.name)),
-                )
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            if let Some(dir) = args.png {
+                let picked: Vec<Pose2> = poses.iter().map(|p| Pose2::new(p.x, p.y, p.yaw)).collect();
+                let file = dir.join(format!("{}.{}.png", scene.name, args.method));
+                let drawn = match &map {
+                    Some(map) => groupjoin::eval::picture::energy_map(scene, &truth.group, map, &picked, &file),
+                    None => groupjoin::eval::picture::validity_map(scene, &picked, &file),
+                };
+                drawn.map_err(|e| format!("{}: {e}", path.display()))?;
             }
             let result = JoinResult {
                 schema: RESULT_SCHEMA.to_owned(),
@@ -407,6 +643,18 @@ fn join_cmd(
         }
     }
     Ok(if failed > 0 { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+}
+
+/// The options of `groupjoin join`.
+struct JoinArgs<'a> {
+    method: &'a str,
+    oracle: bool,
+    samples: usize,
+    seed: u64,
+    png: Option<&'a Path>,
+    regression: &'a Path,
+    goal: &'a Path,
+    text: &'a Path,
 }
 
 /// One line of `groupjoin hypotheses`, fields in the contract's order.

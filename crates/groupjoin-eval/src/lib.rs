@@ -8,6 +8,7 @@
 //!   samples in the paper's Table II layout;
 //! - [`poses`]: scoring joining poses of baselines or result files over scene sets;
 //! - [`picture`]: validity maps and scene drawings as PNG;
+//! - [`goal_targets`]: the goal decoder's training targets from the rules;
 //! - [`baselines`]: the handcrafted F-formation rule and the per-size regression;
 //! - [`hypotheses`]: hypothesis recall of the spectral generator and its references
 //!   (connected components at the same budget, the exhaustive ceiling).
@@ -20,6 +21,7 @@
 pub mod baselines;
 mod error;
 pub mod fformation;
+pub mod goal_targets;
 pub mod groups;
 pub mod hypotheses;
 pub mod picture;

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use groupjoin_geometry::math::{Point2, facing, heading_of};
+use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::{Grid, Obstacle, Pose2};
 use groupjoin_scene::Scene;
 use image::{Rgb, RgbImage};
@@ -31,7 +31,7 @@ impl Canvas {
         Self { grid, image: RgbImage::from_pixel(w as u32, h as u32, Rgb([255, 255, 255])) }
     }
 
-    /// The window of a scene: its people, landmarks, robot and focal point, plus a margin.
+    /// The window of a scene: its people, landmarks and robot, plus a margin.
     pub fn around_scene(scene: &Scene, margin: f64) -> Self {
         let mut pts: Vec<Point2> = scene.people.iter().filter_map(|p| p.position()).collect();
         pts.push(Point2::new(scene.robot.x, scene.robot.y));
@@ -134,29 +134,8 @@ pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
     let judge = Judge::from_scene(scene)?;
     let truth = scene.truth.as_ref().expect("the judge checked the truth");
     let mut canvas = Canvas::around_scene(scene, 1.5);
-    let heading = |p: &Point2| -> f64 {
-        // The heading each rule asks for: along the queue, towards the centroid or focal.
-        match judge.topology() {
-            groupjoin_scene::Topology::Queue => {
-                let m = judge.members();
-                let dir = if m.len() >= 2 {
-                    m[m.len() - 2] - m[m.len() - 1]
-                } else {
-                    facing(scene_yaw(scene, truth.group[0]))
-                };
-                heading_of(&dir).unwrap_or(0.0)
-            }
-            groupjoin_scene::Topology::Conversation => {
-                heading_of(&(crate::validity::centroid(judge.members()) - p)).unwrap_or(0.0)
-            }
-            groupjoin_scene::Topology::Audience => {
-                let f = truth.focal.map_or(Point2::origin(), |f| Point2::new(f.x, f.y));
-                heading_of(&(f - p)).unwrap_or(0.0)
-            }
-        }
-    };
     canvas.fill(|p| {
-        let ok = judge.judge(&Pose2::new(p.x, p.y, heading(p))).pose();
+        let ok = judge.judge(&Pose2::new(p.x, p.y, judge.target_heading(p))).pose();
         Some(if ok { [120, 210, 120] } else { [250, 228, 228] })
     });
     canvas.scene(scene, &truth.group);
@@ -172,6 +151,58 @@ pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
     canvas.save(path)
 }
 
-fn scene_yaw(scene: &Scene, id: u32) -> f64 {
-    scene.people.iter().find(|p| p.id == id).and_then(|p| p.yaw).unwrap_or(0.0)
+/// Draws a predicted energy map: energy as grey levels (dark = low) over the map's free
+/// cells, the heading field as ticks every few cells, then the scene (members blue,
+/// bystanders grey, obstacles dark, landmarks orange) and `poses` (red, the first one
+/// larger).
+pub fn energy_map(
+    scene: &Scene,
+    members: &[u32],
+    map: &groupjoin_goal::EnergyMap,
+    poses: &[Pose2],
+    path: &Path,
+) -> Result<()> {
+    let frame = *map.frame();
+    let corners =
+        [(0.0, 0.0), (frame.size as f64, 0.0), (0.0, frame.size as f64), (frame.size as f64, frame.size as f64)]
+            .map(|(x, y)| frame.continuous_to_world(x, y));
+    let lo =
+        corners.iter().fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
+    let hi = corners
+        .iter()
+        .fold(Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| Point2::new(a.x.max(p.x), a.y.max(p.y)));
+    let mut canvas = Canvas::new(lo, hi);
+    let energies = map.energies();
+    let (emin, emax) = (0..energies.len())
+        .filter(|&i| map.is_free(i))
+        .map(|i| energies[i])
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), e| (a.min(e), b.max(e)));
+    let span = (emax - emin).max(1e-6);
+    canvas.fill(|p| {
+        let (ix, iy) = frame.world_to_cell(p)?;
+        let i = iy * frame.size + ix;
+        if !map.is_free(i) {
+            return Some([235, 205, 205]);
+        }
+        let t = ((energies[i] - emin) / span).clamp(0.0, 1.0);
+        let g = (40.0 + 215.0 * t) as u8;
+        Some([g, g, (f32::from(g) * 0.9 + 25.0) as u8])
+    });
+    let step = (frame.size / 16).max(1);
+    for iy in (step / 2..frame.size).step_by(step) {
+        for ix in (step / 2..frame.size).step_by(step) {
+            let i = iy * frame.size + ix;
+            if map.is_free(i) {
+                let c = frame.cell_center(ix, iy);
+                let tip =
+                    c + groupjoin_geometry::math::facing(map.heading(i)) * (frame.cell_metres() * step as f64 * 0.45);
+                canvas.line(&c, &tip, 0.02, [0, 150, 140]);
+            }
+        }
+    }
+    canvas.scene(scene, members);
+    for (k, p) in poses.iter().enumerate() {
+        canvas.pose(p, if k == 0 { 0.16 } else { 0.09 }, [220, 30, 30]);
+    }
+    canvas.save(path)
 }

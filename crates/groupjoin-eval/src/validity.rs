@@ -174,6 +174,17 @@ impl Judge {
         &self.members
     }
 
+    /// The heading the orientation rule asks for at `p`: along the queue, towards the
+    /// conversation's centroid, towards the audience's focal point.
+    pub fn target_heading(&self, p: &Point2) -> f64 {
+        let dir = match &self.shape {
+            Shape::Queue { dir, .. } => *dir,
+            Shape::Conversation { centroid, .. } => centroid - p,
+            Shape::Audience { focal, .. } => focal - p,
+        };
+        heading_of(&dir).unwrap_or(0.0)
+    }
+
     /// Judges a pose.
     pub fn judge(&self, pose: &Pose2) -> Verdict {
         let p = pose.position();

@@ -385,3 +385,36 @@ pub fn scene_at(seed: u64, i: usize, prefix: &str, params: &SimParams) -> Result
     rng.set_stream(i as u64);
     simulate(&mut rng, params, &format!("{prefix}{i:05}"))
 }
+
+/// The same people as a queue scene, told to be an audience: the group, standing in one
+/// file and facing its head, watches something just in front of the head (the queue's
+/// landmark, relabelled as an audience's focal object), and the instruction says so.
+/// The geometry is identical and only the words differ, which is what teaches a model
+/// that the instruction, not just the shape, decides how a group is joined. `None` when
+/// the scene is not a queue or its joiner is not also a valid place to join the audience.
+pub fn queue_as_audience<R: Rng + ?Sized>(scene: &Scene, rng: &mut R) -> Option<Scene> {
+    let truth = scene.truth.as_ref()?;
+    if truth.topology != Topology::Queue {
+        return None;
+    }
+    let head = scene.people.iter().find(|p| p.id == truth.group[0])?;
+    let (hp, yaw) = (head.position()?, head.yaw?);
+    let focal = hp + groupjoin_geometry::math::facing(yaw) * rng.random_range(1.2..2.0);
+    let kind = language::pick(rng, language::AUDIENCE_LANDMARKS);
+    let mut out = scene.clone();
+    out.name = format!("{}_as_audience", scene.name);
+    if let Some(l) = out.landmarks.first_mut() {
+        l.label = kind.label.to_owned();
+    }
+    out.instruction = language::instruction(rng, Topology::Audience, kind);
+    let t = out.truth.as_mut()?;
+    t.topology = Topology::Audience;
+    t.queue_head = None;
+    t.focal = Some(XY { x: focal.x, y: focal.y });
+    let joiner = t.joiner?;
+    let judge = Judge::from_scene(&out).ok()?;
+    judge
+        .judge(&Pose2::new(joiner.x, joiner.y, judge.target_heading(&Point2::new(joiner.x, joiner.y))))
+        .pose()
+        .then_some(out)
+}

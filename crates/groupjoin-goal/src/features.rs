@@ -1,0 +1,162 @@
+//! The decoder's inputs: a raster of the scene around the group in its [`MapFrame`] and
+//! the person tokens of the People Encoder (the paper's section "Goal Prediction":
+//! people as `(x, y, u, v)` normalised by the global scale, with membership; a scene
+//! occupancy map constraining predictions to free space).
+//!
+//! Raster channels ([`CHANNELS`]), each `size x size`:
+//! 0. member proximity, `exp(-d^2 / (2 * 0.25^2))` of the nearest member (metres);
+//! 1. the same for bystanders;
+//! 2. distance to the nearest member, metres / 3, clamped to 1;
+//! 3. distance to the nearest person, metres / 3, clamped to 1;
+//! 4. blocked: 1 where the robot cannot stand (within its radius of an obstacle, or within
+//!    0.4 m of a person), else 0; this is also the free-space mask of the output;
+//! 5. attention: the mean over members of known facing of `cos` of the angle between a
+//!    member's facing and the direction to the cell (where the group looks);
+//! 6. and 7. cos and sin of the nearest member's facing in the frame;
+//! 8. and 9. the cell's x and y in map units / half.
+//!
+//! Metric distances are given directly because the rules that make a spot joinable are
+//! metric (0.5 to 1.2 m), while the map itself is in units of the global scale.
+
+use groupjoin_geometry::math::{Point2, facing};
+use groupjoin_geometry::{Obstacle, Person};
+
+use crate::frame::MapFrame;
+
+/// Number of raster channels.
+pub const CHANNELS: usize = 10;
+/// Clearance from people that makes a cell blocked, metres.
+pub const PERSON_CLEARANCE: f64 = 0.4;
+
+/// What the goal decoder is told about one query.
+#[derive(Debug, Clone, Copy)]
+pub struct GoalInput<'a> {
+    /// The grounded group (at least one person).
+    pub members: &'a [Person],
+    /// Everyone else.
+    pub others: &'a [Person],
+    /// Static obstacles.
+    pub obstacles: &'a [Obstacle],
+    /// The robot's footprint radius, metres.
+    pub robot_radius: f64,
+    /// The instruction's sentence embedding.
+    pub text: &'a [f32],
+}
+
+/// Membership index of a person token: member or bystander, with or without a known
+/// facing (the additive membership embeddings of the People Encoder).
+pub fn membership_index(is_member: bool, has_facing: bool) -> u32 {
+    match (is_member, has_facing) {
+        (true, true) => 0,
+        (false, true) => 1,
+        (true, false) => 2,
+        (false, false) => 3,
+    }
+}
+
+/// The features of one query, ready to batch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Features {
+    /// The frame of the map.
+    pub frame: MapFrame,
+    /// `CHANNELS x size x size`, channel-major.
+    pub raster: Vec<f32>,
+    /// Person tokens `(x, y, u, v)` in map units, `max_people` of them (zero-padded).
+    pub people: Vec<[f32; 4]>,
+    /// Membership index per token.
+    pub membership: Vec<u32>,
+    /// 1 for real tokens, 0 for padding.
+    pub mask: Vec<f32>,
+    /// `ln(scale)`.
+    pub log_scale: f32,
+}
+
+impl Features {
+    /// Builds the features of `input` on a `size x size` map spanning `[-half, half]^2`,
+    /// keeping the members and the `max_people - members` nearest others as tokens.
+    pub fn new(input: &GoalInput<'_>, half: f64, size: usize, max_people: usize) -> Self {
+        let frame = MapFrame::of_group(input.members, half, size);
+        let n = frame.len();
+        let mut raster = vec![0.0f32; CHANNELS * n];
+        let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =
+            input.members.iter().filter_map(|m| m.facing().map(|f| (m.position, f))).collect();
+        let sigma2 = 2.0 * 0.25f64.powi(2);
+        for iy in 0..size {
+            for ix in 0..size {
+                let p = frame.cell_center(ix, iy);
+                let i = iy * size + ix;
+                let (mut dm, mut nearest) = (f64::INFINITY, None);
+                for m in input.members {
+                    let d = (m.position - p).norm();
+                    if d < dm {
+                        dm = d;
+                        nearest = Some(m);
+                    }
+                }
+                let db = input.others.iter().map(|o| (o.position - p).norm()).fold(f64::INFINITY, f64::min);
+                let dp = dm.min(db);
+                let blocked =
+                    dp < PERSON_CLEARANCE || input.obstacles.iter().any(|o| o.distance(&p) < input.robot_radius);
+                let attention = if known.is_empty() {
+                    0.0
+                } else {
+                    known.iter().map(|(q, f)| (p - q).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d))).sum::<f64>()
+                        / known.len() as f64
+                };
+                let (fc, fs) = nearest.and_then(|m| m.yaw).map_or((0.0, 0.0), |y| {
+                    let l = y - frame.pose.yaw;
+                    (l.cos(), l.sin())
+                });
+                let local = frame.to_local(&p);
+                let values = [
+                    (-dm * dm / sigma2).exp(),
+                    (-db * db / sigma2).exp(),
+                    (dm / 3.0).min(1.0),
+                    (dp / 3.0).min(1.0),
+                    if blocked { 1.0 } else { 0.0 },
+                    attention,
+                    fc,
+                    fs,
+                    local.x / half,
+                    local.y / half,
+                ];
+                for (c, v) in values.into_iter().enumerate() {
+                    raster[c * n + i] = v as f32;
+                }
+            }
+        }
+        let mut tokens: Vec<(f64, [f32; 4], u32)> = Vec::new();
+        let token = |p: &Person, member: bool| {
+            let l = frame.to_local(&p.position);
+            let (u, v) = p.yaw.map_or((0.0, 0.0), |y| {
+                let d = facing(y - frame.pose.yaw);
+                (d.x, d.y)
+            });
+            ([l.x as f32, l.y as f32, u as f32, v as f32], membership_index(member, p.yaw.is_some()))
+        };
+        for m in input.members {
+            let (t, k) = token(m, true);
+            tokens.push((-1.0, t, k));
+        }
+        let mut others: Vec<(f64, &Person)> =
+            input.others.iter().map(|o| ((o.position - frame.pose.position()).norm(), o)).collect();
+        others.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (d, o) in others {
+            let (t, k) = token(o, false);
+            tokens.push((d, t, k));
+        }
+        tokens.truncate(max_people);
+        let real = tokens.len();
+        let mut people: Vec<[f32; 4]> = tokens.iter().map(|t| t.1).collect();
+        let mut membership: Vec<u32> = tokens.iter().map(|t| t.2).collect();
+        people.resize(max_people, [0.0; 4]);
+        membership.resize(max_people, 0);
+        let mask = (0..max_people).map(|i| if i < real { 1.0 } else { 0.0 }).collect();
+        Self { frame, raster, people, membership, mask, log_scale: frame.scale.ln() as f32 }
+    }
+
+    /// The blocked flag of cell `i` (channel 4).
+    pub fn blocked(&self, i: usize) -> bool {
+        self.raster[4 * self.frame.len() + i] > 0.5
+    }
+}

@@ -1,0 +1,177 @@
+//! The goal decoder of groupjoin: given the grounded group, the scene and the instruction,
+//! an energy-orientation map of joining poses (the paper's section "Goal Prediction").
+//!
+//! - [`features`]: the group-centred top-down inputs ([`GoalInput`] -> [`Features`]);
+//! - [`model`]: the network ([`Config`], [`Model`]), People Encoder + FiLM + transposed-
+//!   convolution Pose Decoder;
+//! - [`energy`]: [`EnergyMap`] with world <-> cell mapping, [`EnergyMap::modes`] and
+//!   [`EnergyMap::sample`];
+//! - [`GoalModel`]: the shipped weights loaded once, `predict` per query;
+//! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log).
+//!
+//! ```no_run
+//! use groupjoin_geometry::{math::Point2, Person};
+//! use groupjoin_goal::{GoalInput, GoalModel};
+//!
+//! let model = GoalModel::from_dir("weights/goal")?;
+//! let queue: Vec<Person> = (0..4).map(|i| Person::new(i, Point2::new(-0.8 * i as f64, 0.0), Some(0.0))).collect();
+//! let text = vec![0.0f32; 384]; // the instruction's embedding, from groupjoin-text
+//! let map = model.predict(&GoalInput { members: &queue, others: &[], obstacles: &[], robot_radius: 0.3, text: &text })?;
+//! let best = map.modes(1)[0];
+//! println!("join at ({:.2}, {:.2}) facing {:.2}", best.pose.x, best.pose.y, best.pose.yaw);
+//! # Ok::<(), groupjoin_goal::GoalError>(())
+//! ```
+
+pub use candle_core;
+pub use candle_nn;
+
+pub mod energy;
+pub mod features;
+pub mod frame;
+pub mod model;
+pub mod train;
+
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+
+pub use energy::{EnergyMap, ScoredPose};
+pub use features::{Features, GoalInput};
+pub use frame::MapFrame;
+pub use model::{Config, Model};
+
+/// Everything that can go wrong loading, running or training the goal decoder.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GoalError {
+    /// A file could not be read or written.
+    #[error("{}: {source}", file.display())]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// `config.json` is malformed.
+    #[error("{}: {source}", file.display())]
+    Config {
+        /// The file.
+        file: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A tensor operation failed (a weight missing or misshapen, typically).
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+    /// The input cannot be answered.
+    #[error("goal input: {0}")]
+    Input(&'static str),
+    /// The caller's per-epoch validation failed.
+    #[error("validation: {0}")]
+    Validation(String),
+}
+
+/// `Result` with [`GoalError`].
+pub type Result<T, E = GoalError> = std::result::Result<T, E>;
+
+/// Stacks features and instruction embeddings into a [`model::Batch`].
+pub fn batch(features: &[&Features], texts: &[&[f32]], device: &Device) -> Result<model::Batch> {
+    let b = features.len();
+    let p = features.first().map_or(0, |f| f.people.len());
+    let size = features.first().map_or(0, |f| f.frame.size);
+    let raster: Vec<f32> = features.iter().flat_map(|f| f.raster.iter().copied()).collect();
+    let people: Vec<f32> = features.iter().flat_map(|f| f.people.iter().flatten().copied()).collect();
+    let membership: Vec<u32> = features.iter().flat_map(|f| f.membership.iter().copied()).collect();
+    let mask: Vec<f32> = features.iter().flat_map(|f| f.mask.iter().copied()).collect();
+    let member_mask: Vec<f32> = features
+        .iter()
+        .flat_map(|f| {
+            f.membership.iter().zip(&f.mask).map(|(&k, &m)| if m > 0.0 && (k == 0 || k == 2) { 1.0 } else { 0.0 })
+        })
+        .collect();
+    let text_dim = texts.first().map_or(0, |t| t.len());
+    let text: Vec<f32> = texts.iter().flat_map(|t| t.iter().copied()).collect();
+    let log_scale: Vec<f32> = features.iter().map(|f| f.log_scale).collect();
+    Ok(model::Batch {
+        raster: Tensor::from_vec(raster, (b, features::CHANNELS, size, size), device)?,
+        people: Tensor::from_vec(people, (b, p, 4), device)?,
+        membership: Tensor::from_vec(membership, (b, p), device)?,
+        mask: Tensor::from_vec(mask, (b, p), device)?,
+        member_mask: Tensor::from_vec(member_mask, (b, p), device)?,
+        text: Tensor::from_vec(text, (b, text_dim), device)?,
+        log_scale: Tensor::from_vec(log_scale, (b, 1), device)?,
+    })
+}
+
+/// Turns one row of network output into an [`EnergyMap`] over the features' frame.
+pub fn energy_map(out: &Tensor, features: &Features, temperature: f64) -> Result<EnergyMap> {
+    let n = features.frame.len();
+    let flat: Vec<f32> = out.flatten_all()?.to_vec1()?;
+    if flat.len() != 3 * n {
+        return Err(GoalError::Input("network output does not match the map size"));
+    }
+    let (e, rest) = flat.split_at(n);
+    let (c, s) = rest.split_at(n);
+    let free = (0..n).map(|i| !features.blocked(i)).collect();
+    Ok(EnergyMap::new(features.frame, e.to_vec(), c.to_vec(), s.to_vec(), free, temperature))
+}
+
+/// The trained goal decoder, loaded once.
+#[derive(Debug)]
+pub struct GoalModel {
+    model: Model,
+    device: Device,
+}
+
+impl GoalModel {
+    /// Loads `config.json` and `model.safetensors` from a directory, on the CPU.
+    pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let cfg_file = dir.join("config.json");
+        let text = std::fs::read(&cfg_file).map_err(|source| GoalError::Io { file: cfg_file.clone(), source })?;
+        let cfg: Config =
+            serde_json::from_slice(&text).map_err(|source| GoalError::Config { file: cfg_file, source })?;
+        let weights = dir.join("model.safetensors");
+        let bytes = std::fs::read(&weights).map_err(|source| GoalError::Io { file: weights, source })?;
+        let device = Device::Cpu;
+        let vb = VarBuilder::from_buffered_safetensors(bytes, DType::F32, &device)?;
+        Ok(Self { model: Model::new(&cfg, vb)?, device })
+    }
+
+    /// Wraps a model (for example one just trained).
+    pub fn from_model(model: Model) -> Self {
+        Self { model, device: Device::Cpu }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        self.model.config()
+    }
+
+    /// The features of a query at this model's map size.
+    pub fn features(&self, input: &GoalInput<'_>) -> Result<Features> {
+        if input.members.is_empty() {
+            return Err(GoalError::Input("the group has no members"));
+        }
+        if input.text.len() != self.config().text_dim {
+            return Err(GoalError::Input("the instruction embedding has the wrong width"));
+        }
+        let c = self.config();
+        Ok(Features::new(input, c.half, c.size, c.max_people))
+    }
+
+    /// The energy map of one query.
+    pub fn predict(&self, input: &GoalInput<'_>) -> Result<EnergyMap> {
+        let f = self.features(input)?;
+        self.predict_features(&[&f], &[input.text]).map(|mut v| v.remove(0))
+    }
+
+    /// Energy maps of prepared features, in one forward pass.
+    pub fn predict_features(&self, features: &[&Features], texts: &[&[f32]]) -> Result<Vec<EnergyMap>> {
+        let out = self.model.forward(&batch(features, texts, &self.device)?)?;
+        features.iter().enumerate().map(|(i, f)| energy_map(&out.get(i)?, f, self.config().temperature)).collect()
+    }
+}

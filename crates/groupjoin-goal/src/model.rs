@@ -1,0 +1,251 @@
+//! The goal-prediction network (the paper's section "Goal Prediction" and its
+//! architecture figure), candle style: [`Config`] + [`Model::new`] + [`Model::forward`].
+//!
+//! - **People Encoder**: each person token `(x, y, u, v)` (map units, canonical frame)
+//!   through a two-layer MLP, plus an additive membership embedding (member / bystander,
+//!   each with known or unknown facing);
+//! - **FiLM conditioning**: the global scale (`ln s`, through its own small encoder) is
+//!   concatenated with the instruction embedding into a condition vector that modulates
+//!   the person features, `h (1 + delta_gamma) + beta`, and again the decoder bottleneck;
+//! - the person features are pooled (members and bystanders separately, masked means) and
+//!   **reshaped** into a `(64, 8, 8)` map that a **transposed-convolution Pose Decoder**
+//!   upsamples to `size x size` with 3 channels: energy, cos, sin.
+//!
+//! One deviation, for precision: the decoder also sees the scene raster of
+//! [`crate::features`] (people, metric distances, attention, the occupancy / free-space
+//! mask) through a small strided-convolution encoder whose levels are skip-connected into
+//! the decoder (a U-Net). The paper's global vector alone cannot place a 0.7 m wide valid
+//! band to within a cell.
+//!
+//! Shapes: `raster (B, 10, S, S)`, `people (B, P, 4)`, `membership (B, P)` u32,
+//! `mask (B, P)`, `text (B, 384)`, `log_scale (B, 1)` -> `(B, 3, S, S)`, with `S` a
+//! multiple of 8. Only differentiable ops are used (no fused layer norm, no
+//! `softmax_last_dim`), so every weight trains; a test checks it.
+
+use candle_core::{D, DType, Result, Tensor};
+use candle_nn::{
+    Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Embedding, Linear, Module, VarBuilder,
+    conv_transpose2d, conv2d, embedding, linear,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::features::CHANNELS;
+
+/// The network's configuration (`weights/goal/config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// Cells per side of the map (a multiple of 8; default: `48`, 0.1 m cells for a
+    /// pair, 0.2 m for a queue of eight: trained in minutes on two cores).
+    #[serde(default = "default_size")]
+    pub size: usize,
+    /// Half the map's side in units of the global scale (default: `3.0`).
+    #[serde(default = "default_half")]
+    pub half: f64,
+    /// Person tokens kept (members first, then the nearest others; default: `32`).
+    #[serde(default = "default_people")]
+    pub max_people: usize,
+    /// Width of the person features (default: `64`).
+    #[serde(default = "default_person_dim")]
+    pub person_dim: usize,
+    /// Width of the instruction embedding (default: `384`, all-MiniLM-L6-v2).
+    #[serde(default = "default_text_dim")]
+    pub text_dim: usize,
+    /// Channels of the first raster level; doubled twice going down (default: `16`).
+    #[serde(default = "default_base")]
+    pub base: usize,
+    /// Sampling temperature on the energy (default: `0.05`).
+    #[serde(default = "default_temperature")]
+    pub temperature: f64,
+}
+
+fn default_size() -> usize {
+    48
+}
+fn default_half() -> f64 {
+    3.0
+}
+fn default_people() -> usize {
+    32
+}
+fn default_person_dim() -> usize {
+    64
+}
+fn default_text_dim() -> usize {
+    384
+}
+fn default_base() -> usize {
+    16
+}
+fn default_temperature() -> f64 {
+    0.05
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            size: default_size(),
+            half: default_half(),
+            max_people: default_people(),
+            person_dim: default_person_dim(),
+            text_dim: default_text_dim(),
+            base: default_base(),
+            temperature: default_temperature(),
+        }
+    }
+}
+
+const COND: usize = 128;
+const SCALE_DIM: usize = 16;
+const BOTTLENECK: usize = 64;
+
+/// A batch of inputs as tensors.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    /// `(B, 10, S, S)`.
+    pub raster: Tensor,
+    /// `(B, P, 4)`.
+    pub people: Tensor,
+    /// `(B, P)`, u32.
+    pub membership: Tensor,
+    /// `(B, P)`, 1 for real tokens.
+    pub mask: Tensor,
+    /// `(B, P)`, 1 for member tokens.
+    pub member_mask: Tensor,
+    /// `(B, text_dim)`.
+    pub text: Tensor,
+    /// `(B, 1)`.
+    pub log_scale: Tensor,
+}
+
+fn conv(cin: usize, cout: usize, stride: usize, vb: VarBuilder) -> Result<Conv2d> {
+    conv2d(cin, cout, 3, Conv2dConfig { padding: 1, stride, ..Default::default() }, vb)
+}
+
+fn up(cin: usize, cout: usize, vb: VarBuilder) -> Result<ConvTranspose2d> {
+    // Kernel 4, stride 2, padding 1 doubles the side exactly.
+    conv_transpose2d(cin, cout, 4, ConvTranspose2dConfig { padding: 1, stride: 2, ..Default::default() }, vb)
+}
+
+/// The goal decoder.
+#[derive(Debug)]
+pub struct Model {
+    cfg: Config,
+    person_in: Linear,
+    person_hidden: Linear,
+    membership: Embedding,
+    scale_enc: Linear,
+    cond: Linear,
+    film_person: Linear,
+    film_bottleneck: Linear,
+    to_map: Linear,
+    e1: Conv2d,
+    e2: Conv2d,
+    e3: Conv2d,
+    e4: Conv2d,
+    b: Conv2d,
+    u3: ConvTranspose2d,
+    d3: Conv2d,
+    u2: ConvTranspose2d,
+    d2: Conv2d,
+    u1: ConvTranspose2d,
+    d1: Conv2d,
+    out: Conv2d,
+}
+
+impl Model {
+    /// Builds the model, its weights named under `vb`.
+    pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
+        if !cfg.size.is_multiple_of(8) {
+            candle_core::bail!("config.size must be a multiple of 8, got {}", cfg.size);
+        }
+        let (p, c1) = (cfg.person_dim, cfg.base);
+        let (c2, c3) = (2 * c1, 4 * c1);
+        Ok(Self {
+            person_in: linear(4, p, vb.pp("people.input"))?,
+            person_hidden: linear(p, p, vb.pp("people.hidden"))?,
+            membership: embedding(4, p, vb.pp("people.membership"))?,
+            scale_enc: linear(1, SCALE_DIM, vb.pp("scale"))?,
+            cond: linear(cfg.text_dim + SCALE_DIM, COND, vb.pp("cond"))?,
+            film_person: linear(COND, 2 * p, vb.pp("film.people"))?,
+            film_bottleneck: linear(COND, 2 * BOTTLENECK, vb.pp("film.bottleneck"))?,
+            to_map: linear(2 * p, BOTTLENECK * (cfg.size / 8).pow(2), vb.pp("to_map"))?,
+            e1: conv(CHANNELS, c1, 1, vb.pp("enc1"))?,
+            e2: conv(c1, c2, 2, vb.pp("enc2"))?,
+            e3: conv(c2, c3, 2, vb.pp("enc3"))?,
+            e4: conv(c3, BOTTLENECK, 2, vb.pp("enc4"))?,
+            b: conv(2 * BOTTLENECK, BOTTLENECK, 1, vb.pp("bottleneck"))?,
+            u3: up(BOTTLENECK, c3, vb.pp("up3"))?,
+            d3: conv(2 * c3, c3, 1, vb.pp("dec3"))?,
+            u2: up(c3, c2, vb.pp("up2"))?,
+            d2: conv(2 * c2, c2, 1, vb.pp("dec2"))?,
+            u1: up(c2, c1, vb.pp("up1"))?,
+            d1: conv(2 * c1, c1, 1, vb.pp("dec1"))?,
+            out: conv2d(c1, 3, 1, Conv2dConfig::default(), vb.pp("out"))?,
+            cfg: cfg.clone(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// `(B, 3, S, S)`: energy, cos, sin (the heading channels are not normalised).
+    pub fn forward(&self, x: &Batch) -> Result<Tensor> {
+        let b = x.raster.dim(0)?;
+        let s8 = self.cfg.size / 8;
+        // Condition: instruction + encoded global scale.
+        let scale = self.scale_enc.forward(&x.log_scale)?.relu()?;
+        let cond = self.cond.forward(&Tensor::cat(&[&x.text, &scale], 1)?)?.relu()?;
+        // People Encoder with additive membership embeddings, FiLM-modulated.
+        let h = self.person_in.forward(&x.people)?.relu()?;
+        let h = (self.person_hidden.forward(&h)? + self.membership.forward(&x.membership)?)?;
+        let film = self.film_person.forward(&cond)?.unsqueeze(1)?; // (B, 1, 2p)
+        let (dg, beta) = (
+            film.narrow(D::Minus1, 0, self.cfg.person_dim)?,
+            film.narrow(D::Minus1, self.cfg.person_dim, self.cfg.person_dim)?,
+        );
+        let h = (h.broadcast_mul(&(dg + 1.0)?)?.broadcast_add(&beta))?.relu()?;
+        let pool = |m: &Tensor| -> Result<Tensor> {
+            let m3 = m.unsqueeze(2)?;
+            let sum = h.broadcast_mul(&m3)?.sum(1)?;
+            sum.broadcast_div(&(m3.sum(1)? + 1e-6)?)
+        };
+        let others = (&x.mask - &x.member_mask)?;
+        let pooled = Tensor::cat(&[pool(&x.member_mask)?, pool(&others)?], 1)?;
+        let global = self.to_map.forward(&pooled)?.relu()?.reshape((b, BOTTLENECK, s8, s8))?;
+        // Raster encoder.
+        let e1 = self.e1.forward(&x.raster)?.relu()?;
+        let e2 = self.e2.forward(&e1)?.relu()?;
+        let e3 = self.e3.forward(&e2)?.relu()?;
+        let e4 = self.e4.forward(&e3)?.relu()?;
+        // Bottleneck with FiLM from the condition.
+        let z = self.b.forward(&Tensor::cat(&[&e4, &global], 1)?)?;
+        let film = self.film_bottleneck.forward(&cond)?.unsqueeze(2)?.unsqueeze(3)?; // (B, 2C, 1, 1)
+        let (dg, beta) = (film.narrow(1, 0, BOTTLENECK)?, film.narrow(1, BOTTLENECK, BOTTLENECK)?);
+        let z = z.broadcast_mul(&(dg + 1.0)?)?.broadcast_add(&beta)?.relu()?;
+        // Transposed-convolution Pose Decoder with skips.
+        let y = self.u3.forward(&z)?.relu()?;
+        let y = self.d3.forward(&Tensor::cat(&[&y, &e3], 1)?)?.relu()?;
+        let y = self.u2.forward(&y)?.relu()?;
+        let y = self.d2.forward(&Tensor::cat(&[&y, &e2], 1)?)?.relu()?;
+        let y = self.u1.forward(&y)?.relu()?;
+        let y = self.d1.forward(&Tensor::cat(&[&y, &e1], 1)?)?.relu()?;
+        self.out.forward(&y)
+    }
+}
+
+/// Training loss: mean squared error of the energy over free cells, plus the squared
+/// error of (cos, sin) weighted towards the joinable region.
+///
+/// `target (B, 3, S, S)`: energy, cos, sin; `weight (B, 2, S, S)`: energy weight (0 on
+/// blocked cells), heading weight.
+pub fn loss(pred: &Tensor, target: &Tensor, weight: &Tensor) -> Result<Tensor> {
+    let we = weight.narrow(1, 0, 1)?;
+    let wh = weight.narrow(1, 1, 1)?;
+    let de = (pred.narrow(1, 0, 1)? - target.narrow(1, 0, 1)?)?.sqr()?;
+    let dh = (pred.narrow(1, 1, 2)? - target.narrow(1, 1, 2)?)?.sqr()?.sum_keepdim(1)?;
+    let e = (de * &we)?.sum_all()? / (we.sum_all()?.to_dtype(DType::F32)?.to_scalar::<f32>()? as f64 + 1e-6);
+    let h = (dh * &wh)?.sum_all()? / (wh.sum_all()?.to_dtype(DType::F32)?.to_scalar::<f32>()? as f64 + 1e-6);
+    e? + h?
+}
