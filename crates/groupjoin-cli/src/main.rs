@@ -76,18 +76,12 @@ enum Command {
         /// Seed for sampling.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Write a validity-map PNG per scene with the poses into this directory.
+        /// Write a PNG per scene into this directory: the energy map with the chosen poses
+        /// (model), or the validity map with the pose (baselines).
         #[arg(long)]
         png: Option<PathBuf>,
-        /// The regression baseline's weights.
-        #[arg(long, default_value = "weights/regression")]
-        regression: PathBuf,
-        /// The goal decoder's weights.
-        #[arg(long, default_value = "weights/goal")]
-        goal: PathBuf,
-        /// The text encoder's weights.
-        #[arg(long, default_value = "weights/text-encoder")]
-        text: PathBuf,
+        #[command(flatten)]
+        weights: WeightDirs,
         /// Scene files.
         #[arg(required = true)]
         scenes: Vec<PathBuf>,
@@ -98,6 +92,20 @@ enum Command {
     /// Evaluate against ground truth.
     #[command(subcommand)]
     Eval(EvalCommand),
+}
+
+/// Where the shipped models are.
+#[derive(clap::Args, Debug)]
+struct WeightDirs {
+    /// The regression baseline's weights.
+    #[arg(long, default_value = "weights/regression")]
+    regression: PathBuf,
+    /// The goal decoder's weights.
+    #[arg(long, default_value = "weights/goal")]
+    goal: PathBuf,
+    /// The text encoder's weights.
+    #[arg(long, default_value = "weights/text-encoder")]
+    text: PathBuf,
 }
 
 #[derive(Subcommand, Debug)]
@@ -178,15 +186,8 @@ enum EvalCommand {
         /// Sampling seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// The regression baseline's weights.
-        #[arg(long, default_value = "weights/regression")]
-        regression: PathBuf,
-        /// The goal decoder's weights.
-        #[arg(long, default_value = "weights/goal")]
-        goal: PathBuf,
-        /// The text encoder's weights.
-        #[arg(long, default_value = "weights/text-encoder")]
-        text: PathBuf,
+        #[command(flatten)]
+        weights: WeightDirs,
     },
     /// The baselines on leave-one-out scenes from the real F-formation recordings (a
     /// member of a group of 3 or more removed; truth = the rest), next to the held-out
@@ -255,16 +256,14 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("wrote {count} scenes to {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Join { method, oracle_group, samples, seed, png, regression, goal, text, scenes } => {
+        Command::Join { method, oracle_group, samples, seed, png, weights, scenes } => {
             let args = JoinArgs {
                 method: &method,
                 oracle: oracle_group,
                 samples,
                 seed,
                 png: png.as_deref(),
-                regression: &regression,
-                goal: &goal,
-                text: &text,
+                weights: &weights,
             };
             join_cmd(&args, &scenes)
         }
@@ -296,7 +295,8 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             eprintln!("fitted sizes {sizes:?} on {} examples; wrote {}", examples.len(), out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Eval(EvalCommand::Poses { scenes, results, method, samples, seed, regression, goal, text }) => {
+        Command::Eval(EvalCommand::Poses { scenes, results, method, samples, seed, weights }) => {
+            let WeightDirs { regression, goal, text } = weights;
             let scenes = load_dir(&scenes)?;
             print!("{MARKDOWN_HEADER}");
             if let Some(path) = results {
@@ -562,13 +562,16 @@ fn join_cmd(args: &JoinArgs<'_>, scenes: &[PathBuf]) -> anyhow::Result<ExitCode>
         );
     }
     let goal = if args.method == "model" {
-        Some(GoalPredictor { model: GoalModel::from_dir(args.goal)?, text: TextEncoder::from_dir(args.text)? })
+        Some(GoalPredictor {
+            model: GoalModel::from_dir(&args.weights.goal)?,
+            text: TextEncoder::from_dir(&args.weights.text)?,
+        })
     } else if args.method == "real" {
         anyhow::bail!("unknown method \"real\": expected model, handcrafted or regression");
     } else {
         None
     };
-    let predictor = if goal.is_none() { Some(baseline(args.method, args.regression)?) } else { None };
+    let predictor = if goal.is_none() { Some(baseline(args.method, &args.weights.regression)?) } else { None };
     if let Some(dir) = args.png {
         std::fs::create_dir_all(dir)?;
     }
@@ -652,9 +655,7 @@ struct JoinArgs<'a> {
     samples: usize,
     seed: u64,
     png: Option<&'a Path>,
-    regression: &'a Path,
-    goal: &'a Path,
-    text: &'a Path,
+    weights: &'a WeightDirs,
 }
 
 /// One line of `groupjoin hypotheses`, fields in the contract's order.

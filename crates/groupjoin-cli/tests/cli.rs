@@ -95,3 +95,36 @@ fn join_refuses_what_it_cannot_do() {
     assert!((pose["x"].as_f64().unwrap() - 4.6).abs() < 0.3 && pose["y"].as_f64().unwrap() < -1.3, "{v}");
     assert!((pose["yaw"].as_f64().unwrap() - std::f64::consts::FRAC_PI_2).abs() < 0.5, "{v}");
 }
+
+#[test]
+fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let out = bin()
+            .args(["join", "--method", "model", "--oracle-group", "--goal"])
+            .arg(root.join("weights/goal"))
+            .arg("--text")
+            .arg(root.join("weights/text-encoder"))
+            .args(extra)
+            .arg(sample())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let modes = run(&["--png", dir.path().to_str().unwrap()]);
+    let poses = modes["poses"].as_array().unwrap();
+    assert!(!poses.is_empty() && poses.len() <= 5);
+    let energies: Vec<f64> = poses.iter().map(|p| p["energy"].as_f64().unwrap()).collect();
+    assert!(energies.windows(2).all(|w| w[0] <= w[1]), "modes come lowest energy first: {energies:?}");
+    // The queue's tail (person 3) is at about (4.6, -0.92) and the queue runs along +y:
+    // the best pose is behind it, facing up the queue.
+    let best = &poses[0];
+    assert!(best["y"].as_f64().unwrap() < -1.3 && (best["x"].as_f64().unwrap() - 4.6).abs() < 0.4, "{best}");
+    assert!(dir.path().join("queue_coffee_rgbd.model.png").is_file());
+    let sampled = run(&["--samples", "7", "--seed", "3"]);
+    assert_eq!(sampled["poses"].as_array().unwrap().len(), 7);
+    assert_eq!(sampled["poses"], run(&["--samples", "7", "--seed", "3"])["poses"], "seeded samples are reproducible");
+    assert_ne!(sampled["poses"], run(&["--samples", "7", "--seed", "4"])["poses"], "the seed is used");
+}
