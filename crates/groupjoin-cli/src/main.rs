@@ -497,8 +497,7 @@ fn train_goal(
                 text: emb,
             };
             let f = groupjoin::goal::Features::new(&input, cfg.half, cfg.size, cfg.max_people);
-            let x = groupjoin::goal::batch(&[&f], &[emb.as_slice()], &device)?;
-            let map = groupjoin::goal::energy_map(&model.forward(&x)?.get(0)?, &f, cfg.temperature)?;
+            let map = groupjoin::goal::predict_maps(model, &[&f], &[emb.as_slice()], &device)?.remove(0);
             if map.modes(1).first().is_some_and(|p| judge.judge(&p.pose).pose()) {
                 ok += 1;
             }

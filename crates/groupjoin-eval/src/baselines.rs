@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use groupjoin_geometry::math::{Point2, Vector2, angle_diff, facing, heading_of, normalize_angle};
-use groupjoin_geometry::{Obstacle, Pose2};
+use groupjoin_geometry::{Obstacle, Person, Pose2};
 use groupjoin_scene::{Scene, Topology};
 use nalgebra::{DMatrix, DVector};
 
@@ -76,8 +76,7 @@ impl OracleInput {
     }
 
     fn centroid(&self) -> Point2 {
-        let n = self.members.len().max(1) as f64;
-        Point2::from(self.members.iter().map(|m| m.position.coords).sum::<Vector2>() / n)
+        crate::validity::centroid(&self.members.iter().map(|m| m.position).collect::<Vec<_>>())
     }
 }
 
@@ -208,15 +207,11 @@ fn handcrafted_audience(input: &OracleInput) -> Option<Pose2> {
     best.map(|(_, p)| p)
 }
 
-/// The canonical frame of a formation: origin at the centroid, x along the mean facing
-/// (or towards the first member when the facings cancel out, as in a closed circle).
+/// The canonical frame of a formation: the goal decoder's group frame
+/// ([`groupjoin_goal::frame::group_pose`]).
 fn canonical_frame(members: &[Member]) -> Pose2 {
-    let n = members.len().max(1) as f64;
-    let c = Point2::from(members.iter().map(|m| m.position.coords).sum::<Vector2>() / n);
-    let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum::<Vector2>() / n;
-    let x =
-        if mean.norm() > 0.3 { heading_of(&mean) } else { members.first().and_then(|m| heading_of(&(m.position - c))) };
-    Pose2::new(c.x, c.y, x.unwrap_or(0.0))
+    let people: Vec<Person> = members.iter().map(|m| Person { id: 0, position: m.position, yaw: m.yaw }).collect();
+    groupjoin_goal::frame::group_pose(&people)
 }
 
 /// The regression features of a formation in its canonical frame: members sorted by

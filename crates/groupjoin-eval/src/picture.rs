@@ -36,9 +36,15 @@ impl Canvas {
         let mut pts: Vec<Point2> = scene.people.iter().filter_map(|p| p.position()).collect();
         pts.push(Point2::new(scene.robot.x, scene.robot.y));
         pts.extend(scene.landmarks.iter().flat_map(|l| l.vertices()));
-        let lo =
-            pts.iter().fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
-        let hi = pts
+        Self::around(&pts, margin)
+    }
+
+    /// The smallest window holding `points`, widened by `margin` on every side.
+    fn around(points: &[Point2], margin: f64) -> Self {
+        let lo = points
+            .iter()
+            .fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
+        let hi = points
             .iter()
             .fold(Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| Point2::new(a.x.max(p.x), a.y.max(p.y)));
         Self::new(Point2::new(lo.x - margin, lo.y - margin), Point2::new(hi.x + margin, hi.y + margin))
@@ -166,12 +172,7 @@ pub fn energy_map(
     let corners =
         [(0.0, 0.0), (frame.size as f64, 0.0), (0.0, frame.size as f64), (frame.size as f64, frame.size as f64)]
             .map(|(x, y)| frame.continuous_to_world(x, y));
-    let lo =
-        corners.iter().fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
-    let hi = corners
-        .iter()
-        .fold(Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| Point2::new(a.x.max(p.x), a.y.max(p.y)));
-    let mut canvas = Canvas::new(lo, hi);
+    let mut canvas = Canvas::around(&corners, 0.0);
     let energies = map.energies();
     let (emin, emax) = (0..energies.len())
         .filter(|&i| map.is_free(i))

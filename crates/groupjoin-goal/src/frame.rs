@@ -27,20 +27,25 @@ pub struct MapFrame {
     pub size: usize,
 }
 
+/// The canonical frame of a group: origin at the centroid, x along the mean facing (or
+/// towards the first member when the facings cancel out, as in a closed circle).
+pub fn group_pose(members: &[Person]) -> Pose2 {
+    let n = members.len().max(1) as f64;
+    let c = Point2::from(members.iter().map(|m| m.position.coords).sum::<Vector2>() / n);
+    let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum::<Vector2>() / n;
+    let yaw =
+        if mean.norm() > 0.3 { heading_of(&mean) } else { members.first().and_then(|m| heading_of(&(m.position - c))) }
+            .unwrap_or(0.0);
+    Pose2::new(c.x, c.y, yaw)
+}
+
 impl MapFrame {
     /// The frame of a group (non-empty `members`).
     pub fn of_group(members: &[Person], half: f64, size: usize) -> Self {
+        let pose = group_pose(members);
         let n = members.len().max(1) as f64;
-        let c = Point2::from(members.iter().map(|m| m.position.coords).sum::<Vector2>() / n);
-        let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum::<Vector2>() / n;
-        let yaw = if mean.norm() > 0.3 {
-            heading_of(&mean)
-        } else {
-            members.first().and_then(|m| heading_of(&(m.position - c)))
-        }
-        .unwrap_or(0.0);
-        let spread = members.iter().map(|m| (m.position - c).norm()).sum::<f64>() / n;
-        Self { pose: Pose2::new(c.x, c.y, yaw), scale: spread.max(MIN_SCALE), half, size }
+        let spread = members.iter().map(|m| (m.position - pose.position()).norm()).sum::<f64>() / n;
+        Self { pose, scale: spread.max(MIN_SCALE), half, size }
     }
 
     /// Side of a cell in metres.

@@ -119,6 +119,18 @@ pub fn energy_map(out: &Tensor, features: &Features, temperature: f64) -> Result
     Ok(EnergyMap::new(features.frame, e.to_vec(), c.to_vec(), s.to_vec(), free, temperature))
 }
 
+/// Energy maps of prepared features from any model (a loaded one, or one in training),
+/// in one forward pass.
+pub fn predict_maps(
+    model: &Model,
+    features: &[&Features],
+    texts: &[&[f32]],
+    device: &Device,
+) -> Result<Vec<EnergyMap>> {
+    let out = model.forward(&batch(features, texts, device)?)?;
+    features.iter().enumerate().map(|(i, f)| energy_map(&out.get(i)?, f, model.config().temperature)).collect()
+}
+
 /// The trained goal decoder, loaded once.
 #[derive(Debug)]
 pub struct GoalModel {
@@ -171,7 +183,6 @@ impl GoalModel {
 
     /// Energy maps of prepared features, in one forward pass.
     pub fn predict_features(&self, features: &[&Features], texts: &[&[f32]]) -> Result<Vec<EnergyMap>> {
-        let out = self.model.forward(&batch(features, texts, &self.device)?)?;
-        features.iter().enumerate().map(|(i, f)| energy_map(&out.get(i)?, f, self.config().temperature)).collect()
+        predict_maps(&self.model, features, texts, &self.device)
     }
 }

@@ -44,11 +44,7 @@ impl Formation {
 
     /// The members' centroid.
     pub fn centroid(&self) -> Point2 {
-        let n = self.members.len() as f64;
-        Point2::new(
-            self.members.iter().map(|m| m.0.x).sum::<f64>() / n,
-            self.members.iter().map(|m| m.0.y).sum::<f64>() / n,
-        )
+        centroid(&self.members)
     }
 }
 
