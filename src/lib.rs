@@ -8,6 +8,7 @@
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
 //! - [`goal`]: the goal decoder (energy-orientation map of joining poses);
 //! - [`partition`]: candidate groups by recursive spectral bisection;
+//! - [`ranker`]: the GeoEncoder that ranks candidate groups against the instruction;
 //! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets;
 //! - [`sim`]: simulated queues, conversations and audiences with instructions;
 //! - [`text`]: sentence embeddings of instructions (frozen all-MiniLM-L6-v2).
@@ -21,16 +22,26 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod pipeline;
+
+pub use pipeline::{
+    Detection, JoinError, JoinGoal, JoinOptions, Landmark, Observation, Pipeline, Result, Rgbd, StageTimes,
+    default_weights_dir, join_goal,
+};
+
 pub use groupjoin_eval as eval;
 pub use groupjoin_geometry as geometry;
 pub use groupjoin_goal as goal;
 pub use groupjoin_partition as partition;
+pub use groupjoin_ranker as ranker;
 pub use groupjoin_scene as scene;
 pub use groupjoin_sim as sim;
 pub use groupjoin_text as text;
 
 /// The types most users need, from every crate.
 pub mod prelude {
+    #[doc(no_inline)]
+    pub use crate::{Detection, JoinError, JoinGoal, JoinOptions, Observation, Pipeline, join_goal};
     #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;
     #[doc(no_inline)]

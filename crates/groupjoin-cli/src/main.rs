@@ -1,6 +1,8 @@
 //! `groupjoin`: the command line over the groupjoin crates (`scene-format.md`, "The
 //! command-line contract").
 
+mod grounding;
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -16,9 +18,11 @@ use groupjoin::geometry::PlacementParams;
 use groupjoin::geometry::Pose2;
 use groupjoin::goal::GoalModel;
 use groupjoin::partition::hypotheses;
+use groupjoin::ranker::Ranker;
 use groupjoin::scene::LoadedScene;
 use groupjoin::scene::{JoinResult, RESULT_SCHEMA, ResultPose, Scene, Timing};
 use groupjoin::text::TextEncoder;
+use groupjoin::{JoinOptions, Observation, Pipeline};
 use serde::Serialize;
 
 /// Robot group joining from language: which people form the group, and where to stand.
@@ -103,6 +107,9 @@ struct WeightDirs {
     /// The goal decoder's weights.
     #[arg(long, default_value = "weights/goal")]
     goal: PathBuf,
+    /// The ranker's weights.
+    #[arg(long, default_value = "weights/ranker")]
+    ranker: PathBuf,
     /// The text encoder's weights.
     #[arg(long, default_value = "weights/text-encoder")]
     text: PathBuf,
@@ -149,6 +156,49 @@ enum TrainCommand {
         #[arg(long, default_value = "weights/text-encoder")]
         text: PathBuf,
     },
+    /// Train the GeoEncoder ranker on simulated grounding scenes (one to three distractor
+    /// groups, the robot looking at the whole scene, instructions by landmark, topology,
+    /// side, distance or size), generated in memory from --seed. Checkpoints and log.jsonl
+    /// go to --run; a rerun resumes from the newest checkpoint. The final weights are
+    /// written to --out.
+    Ranker {
+        /// Training grounding scenes.
+        #[arg(long, default_value_t = 7000)]
+        count: usize,
+        /// Seed of the training grounding scenes.
+        #[arg(long, default_value_t = 11)]
+        seed: u64,
+        /// Also the first N scenes of the goal decoder's training set (`simulate --seed 1`).
+        #[arg(long, default_value_t = 2000)]
+        goal_scenes: usize,
+        /// Seed of the validation scenes scored after every epoch.
+        #[arg(long, default_value_t = 12)]
+        val_seed: u64,
+        /// Validation scenes.
+        #[arg(long, default_value_t = 300)]
+        val_count: usize,
+        /// Epochs.
+        #[arg(long, default_value_t = 8)]
+        epochs: usize,
+        /// Scenes per mini-batch.
+        #[arg(long, default_value_t = 16)]
+        batch: usize,
+        /// Learning rate.
+        #[arg(long, default_value_t = 1e-3)]
+        lr: f64,
+        /// Seed of the initialisation, negatives and shuffling.
+        #[arg(long, default_value_t = 7)]
+        train_seed: u64,
+        /// Run directory for checkpoints and the log.
+        #[arg(long, default_value = "runs/ranker")]
+        run: PathBuf,
+        /// Where the final weights go.
+        #[arg(long, default_value = "weights/ranker")]
+        out: PathBuf,
+        /// The text encoder.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
+    },
     /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
     /// training set) and write weights/regression.
     Regression {
@@ -166,6 +216,25 @@ enum TrainCommand {
 
 #[derive(Subcommand, Debug)]
 enum EvalCommand {
+    /// Grounding on held-out simulated grounding scenes (generated from --seed, never used
+    /// in training): precision / recall / F1 of the ranker's pick among the spectral
+    /// candidates, how often the true group is not a candidate, topology accuracy, the two
+    /// heuristics, per-cue figures, and the 50 hand-written free-form instructions
+    /// against the templated ones on the same scenes. Prints Markdown tables.
+    Grounding {
+        /// Seed of the test scenes.
+        #[arg(long, default_value_t = 13)]
+        seed: u64,
+        /// Number of test scenes.
+        #[arg(long, default_value_t = 2000)]
+        count: usize,
+        /// The ranker's weights.
+        #[arg(long, default_value = "weights/ranker")]
+        ranker: PathBuf,
+        /// The text encoder's weights.
+        #[arg(long, default_value = "weights/text-encoder")]
+        text: PathBuf,
+    },
     /// Joining-pose validity over a directory of scenes with truth, in the paper's
     /// Table II layout (mean ± std over sample indices), per topology and overall, for
     /// a results file (JSON Lines of groupjoin.result/1) or named baselines.
@@ -280,6 +349,36 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             out,
             text,
         }) => train_goal(&train, &val, val_count, limit, epochs, batch, lr, seed, &run, &out, &text),
+        Command::Train(TrainCommand::Ranker {
+            count,
+            seed,
+            goal_scenes,
+            val_seed,
+            val_count,
+            epochs,
+            batch,
+            lr,
+            train_seed,
+            run,
+            out,
+            text,
+        }) => grounding::train_ranker(
+            count,
+            seed,
+            goal_scenes,
+            val_seed,
+            val_count,
+            epochs,
+            batch,
+            lr,
+            train_seed,
+            &run,
+            &out,
+            &text,
+        ),
+        Command::Eval(EvalCommand::Grounding { seed, count, ranker, text }) => {
+            grounding::eval_grounding(seed, count, &ranker, &text)
+        }
         Command::Train(TrainCommand::Regression { data, out, ridge }) => {
             let scenes = load_dir(&data)?;
             let examples: Vec<_> = scenes
@@ -296,7 +395,7 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Eval(EvalCommand::Poses { scenes, results, method, samples, seed, weights }) => {
-            let WeightDirs { regression, goal, text } = weights;
+            let WeightDirs { regression, goal, text, .. } = weights;
             let scenes = load_dir(&scenes)?;
             print!("{MARKDOWN_HEADER}");
             if let Some(path) = results {
@@ -555,85 +654,90 @@ fn load_dir(dir: &Path) -> anyhow::Result<Vec<Scene>> {
 }
 
 fn join_cmd(args: &JoinArgs<'_>, scenes: &[PathBuf]) -> anyhow::Result<ExitCode> {
-    if !args.oracle {
-        anyhow::bail!(
-            "grounding the group from the instruction needs the ranker, which is not built yet: pass --oracle-group"
-        );
-    }
-    let goal = if args.method == "model" {
-        Some(GoalPredictor {
-            model: GoalModel::from_dir(&args.weights.goal)?,
-            text: TextEncoder::from_dir(&args.weights.text)?,
-        })
-    } else if args.method == "real" {
-        anyhow::bail!("unknown method \"real\": expected model, handcrafted or regression");
-    } else {
-        None
+    let w = args.weights;
+    let pipeline = match args.method {
+        "model" => Some(Pipeline::from_parts(
+            TextEncoder::from_dir(&w.text)?,
+            Ranker::from_dir(&w.ranker).with_context(|| format!("loading the ranker from {}", w.ranker.display()))?,
+            GoalModel::from_dir(&w.goal)
+                .with_context(|| format!("loading the goal decoder from {}", w.goal.display()))?,
+        )),
+        "handcrafted" | "regression" if !args.oracle => anyhow::bail!(
+            "--method {} is one of the paper's oracle-group baselines: pass --oracle-group (or use --method model)",
+            args.method
+        ),
+        "handcrafted" | "regression" => None,
+        other => anyhow::bail!("unknown method {other:?}: expected model, handcrafted or regression"),
     };
-    let predictor = if goal.is_none() { Some(baseline(args.method, &args.weights.regression)?) } else { None };
+    let predictor = if pipeline.is_none() { Some(baseline(args.method, &w.regression)?) } else { None };
     if let Some(dir) = args.png {
         std::fs::create_dir_all(dir)?;
     }
+    let opts = JoinOptions { modes: 5, samples: args.samples, seed: args.seed };
     let mut failed = 0;
     for path in scenes {
         let answer = (|| -> Result<String, String> {
+            let fail = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
             let loaded = LoadedScene::load(path).map_err(|e| e.to_string())?;
-            let scene = &with_placed_people(&loaded).map_err(|e| e.to_string())?;
-            let truth = scene
-                .truth
-                .as_ref()
-                .ok_or_else(|| format!("{}: truth: --oracle-group needs truth.group", path.display()))?;
-            let start = std::time::Instant::now();
-            let (poses, map): (Vec<ResultPose>, _) = match (&goal, &predictor) {
-                (Some(goal), _) => {
-                    let map = goal.map(scene).map_err(|e| format!("{}: {e}", path.display()))?;
-                    let picked = if args.samples > 0 {
-                        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
-                            args.seed ^ name_hash(&scene.name),
-                        );
-                        map.sample(args.samples, &mut rng)
+            let truth_group = || {
+                loaded
+                    .scene
+                    .truth
+                    .as_ref()
+                    .map(|t| t.group.clone())
+                    .ok_or_else(|| format!("{}: truth: --oracle-group needs truth.group", path.display()))
+            };
+            let (result, map) = match (&pipeline, &predictor) {
+                (Some(pipeline), _) => {
+                    let obs = Observation::from_scene(&loaded);
+                    let instruction = &loaded.scene.instruction;
+                    // Each scene samples from its own stream, so results do not depend on
+                    // which other scenes are in the same call.
+                    let opts = JoinOptions { seed: args.seed ^ name_hash(&loaded.scene.name), ..opts };
+                    let goal = if args.oracle {
+                        pipeline.join_group(&obs, instruction, &truth_group()?, &opts)
                     } else {
-                        map.modes(5)
-                    };
-                    let poses = picked
-                        .iter()
-                        .map(|p| ResultPose {
-                            x: p.pose.x,
-                            y: p.pose.y,
-                            yaw: p.pose.yaw,
-                            energy: Some(f64::from(p.energy)),
-                        })
-                        .collect();
-                    (poses, Some(map))
+                        pipeline.join_goal_with(&obs, instruction, &opts)
+                    }
+                    .map_err(|e| fail(&e))?;
+                    let mut result = goal.to_result(&loaded.scene.name);
+                    if args.samples == 0 {
+                        result.poses.truncate(5);
+                    }
+                    (result, Some((goal.map, goal.group)))
                 }
                 (None, Some(b)) => {
-                    let pose = b.predict(scene);
+                    let scene = with_placed_people(&loaded).map_err(|e| e.to_string())?;
+                    let group = truth_group()?;
+                    let start = std::time::Instant::now();
+                    let pose = b.predict(&scene);
+                    let ms = start.elapsed().as_secs_f64() * 1e3;
                     let poses = pose
                         .map(|p| vec![ResultPose { x: p.x, y: p.y, yaw: p.yaw, energy: None }; args.samples.max(1)])
                         .unwrap_or_default();
-                    (poses, None)
+                    let result = JoinResult {
+                        schema: RESULT_SCHEMA.to_owned(),
+                        scene: scene.name.clone(),
+                        group,
+                        topology: scene.truth.as_ref().map(|t| t.topology),
+                        poses,
+                        hypotheses: Vec::new(),
+                        timing_ms: Timing { goal: Some(ms), total: ms, ..Timing::default() },
+                    };
+                    (result, None)
                 }
                 (None, None) => unreachable!("one predictor is always built"),
             };
-            let ms = start.elapsed().as_secs_f64() * 1e3;
             if let Some(dir) = args.png {
-                let picked: Vec<Pose2> = poses.iter().map(|p| Pose2::new(p.x, p.y, p.yaw)).collect();
+                let scene = with_placed_people(&loaded).map_err(|e| e.to_string())?;
+                let picked: Vec<Pose2> = result.poses.iter().map(|p| Pose2::new(p.x, p.y, p.yaw)).collect();
                 let file = dir.join(format!("{}.{}.png", scene.name, args.method));
                 let drawn = match &map {
-                    Some(map) => groupjoin::eval::picture::energy_map(scene, &truth.group, map, &picked, &file),
-                    None => groupjoin::eval::picture::validity_map(scene, &picked, &file),
+                    Some((map, group)) => groupjoin::eval::picture::energy_map(&scene, group, map, &picked, &file),
+                    None => groupjoin::eval::picture::validity_map(&scene, &picked, &file),
                 };
-                drawn.map_err(|e| format!("{}: {e}", path.display()))?;
+                drawn.map_err(|e| fail(&e))?;
             }
-            let result = JoinResult {
-                schema: RESULT_SCHEMA.to_owned(),
-                scene: scene.name.clone(),
-                group: truth.group.clone(),
-                topology: Some(truth.topology),
-                poses,
-                hypotheses: Vec::new(),
-                timing_ms: Timing { goal: Some(ms), total: ms, ..Timing::default() },
-            };
             Ok(result.to_json_line())
         })();
         match answer {

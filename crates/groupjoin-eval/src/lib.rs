@@ -22,6 +22,7 @@ pub mod baselines;
 mod error;
 pub mod fformation;
 pub mod goal_targets;
+pub mod grounding;
 pub mod groups;
 pub mod hypotheses;
 pub mod picture;

@@ -325,9 +325,149 @@ pub fn instruction<R: Rng + ?Sized>(rng: &mut R, topology: Topology, kind: &Land
     template.replace("{s}", subject).replace("{v}", verb).replace("{l}", kind.phrase)
 }
 
+/// Where the robot is told to look for the target, when more than one group is in view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cue {
+    /// The target's landmark ("at the coffee stall").
+    Landmark,
+    /// The target's topology or activity, when no other group has it ("join the queue").
+    Topology,
+    /// The leftmost group as the robot sees it.
+    Left,
+    /// The rightmost group.
+    Right,
+    /// The nearest group.
+    Nearest,
+    /// The farthest group.
+    Farthest,
+    /// The group with clearly the most people.
+    Largest,
+    /// The group with clearly the fewest people.
+    Smallest,
+}
+
+impl Cue {
+    /// Every cue.
+    pub const ALL: [Cue; 8] =
+        [Cue::Landmark, Cue::Topology, Cue::Left, Cue::Right, Cue::Nearest, Cue::Farthest, Cue::Largest, Cue::Smallest];
+}
+
+/// What a referring instruction can use of one group, in the robot's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroupView {
+    /// The group's topology.
+    pub topology: Topology,
+    /// Its landmark.
+    pub kind: &'static LandmarkKind,
+    /// Number of members.
+    pub size: usize,
+    /// Bearing of its centroid from the robot's heading, radians, positive to the left.
+    pub bearing: f64,
+    /// Distance of its centroid from the robot, metres.
+    pub distance: f64,
+}
+
+/// Smallest bearing gap (radians) for "on your left / right" to be unambiguous.
+pub const SIDE_GAP: f64 = 0.35;
+/// Smallest distance gap (metres) for "nearest / farthest".
+pub const DISTANCE_GAP: f64 = 1.5;
+/// Smallest size gap (people) for "largest / smallest".
+pub const SIZE_GAP: usize = 2;
+
+/// The cues that single out `groups[0]` among `groups` (always at least
+/// [`Cue::Landmark`], since landmarks are distinct).
+pub fn cues(groups: &[GroupView]) -> Vec<Cue> {
+    let (t, others) = (&groups[0], &groups[1..]);
+    let mut out = vec![Cue::Landmark];
+    if others.is_empty() {
+        return out;
+    }
+    if others.iter().all(|o| o.topology != t.topology) {
+        out.push(Cue::Topology);
+    }
+    let by = |f: &dyn Fn(&GroupView) -> bool| others.iter().all(f);
+    if by(&|o| t.bearing - o.bearing >= SIDE_GAP) {
+        out.push(Cue::Left);
+    }
+    if by(&|o| o.bearing - t.bearing >= SIDE_GAP) {
+        out.push(Cue::Right);
+    }
+    if by(&|o| o.distance - t.distance >= DISTANCE_GAP) {
+        out.push(Cue::Nearest);
+    }
+    if by(&|o| t.distance - o.distance >= DISTANCE_GAP) {
+        out.push(Cue::Farthest);
+    }
+    if by(&|o| t.size >= o.size + SIZE_GAP) {
+        out.push(Cue::Largest);
+    }
+    if by(&|o| o.size >= t.size + SIZE_GAP) {
+        out.push(Cue::Smallest);
+    }
+    out
+}
+
+/// Names for a group of a topology, used with spatial and size cues.
+pub fn nouns(topology: Topology) -> &'static [&'static str] {
+    match topology {
+        Topology::Queue => &["queue", "line", "people waiting in line"],
+        Topology::Conversation => &["conversation", "people talking", "group chatting"],
+        Topology::Audience => &["audience", "crowd", "spectators"],
+    }
+}
+
+/// An instruction that singles out `groups[0]` by `cue`, which must be one of
+/// [`cues`]`(groups)`.
+pub fn referring<R: Rng + ?Sized>(rng: &mut R, groups: &[GroupView], cue: Cue) -> String {
+    let t = &groups[0];
+    // Half the spatial and size instructions say what kind of group it is, half only "group".
+    let noun = if rng.random_bool(0.5) { *pick(rng, nouns(t.topology)) } else { *pick(rng, &["group", "people"]) };
+    let subject = *pick::<&str, R>(rng, subjects(t.topology));
+    let verb = *pick::<&str, R>(rng, verbs(t.topology));
+    let template: &str = match cue {
+        Cue::Landmark => return instruction(rng, t.topology, t.kind),
+        Cue::Topology => {
+            let options: [&str; 4] = match t.topology {
+                Topology::Queue => ["Join the queue.", "Get in line.", "Join {s} {v}.", "Line up behind {s} {v}."],
+                Topology::Conversation => {
+                    ["Join the conversation.", "Join the chat.", "Join {s} {v}.", "Go and join {s} who are {v}."]
+                }
+                Topology::Audience => ["Join the audience.", "Join the crowd.", "Join {s} {v}.", "Stand with {s} {v}."],
+            };
+            return pick(rng, &options).replace("{s}", subject).replace("{v}", verb);
+        }
+        Cue::Left => pick::<&str, R>(
+            rng,
+            &["Join the {n} on your left.", "Go to the {n} to your left.", "Join the {n} on the left."],
+        ),
+        Cue::Right => pick::<&str, R>(
+            rng,
+            &["Join the {n} on your right.", "Go to the {n} to your right.", "Join the {n} on the right."],
+        ),
+        Cue::Nearest => {
+            pick::<&str, R>(rng, &["Join the nearest {n}.", "Join the {n} closest to you.", "Go to the closest {n}."])
+        }
+        Cue::Farthest => pick::<&str, R>(
+            rng,
+            &["Join the {n} furthest away.", "Join the farthest {n}.", "Go to the {n} furthest from you."],
+        ),
+        Cue::Largest => pick::<&str, R>(
+            rng,
+            &["Join the biggest {n}.", "Join the largest {n}.", "Join the {n} with the most people."],
+        ),
+        Cue::Smallest => pick::<&str, R>(
+            rng,
+            &["Join the smallest {n}.", "Join the {n} with the fewest people.", "Join the little {n}."],
+        ),
+    };
+    template.replace("{n}", noun).replace("{s}", subject).replace("{v}", verb)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
     use std::collections::HashSet;
 
     #[test]
@@ -345,5 +485,26 @@ mod tests {
             }
         }
         assert_eq!(phrases.len(), 60, "60 distinct location phrases");
+    }
+
+    fn view(topology: Topology, size: usize, bearing: f64, distance: f64) -> GroupView {
+        GroupView { topology, kind: &QUEUE_LANDMARKS[0], size, bearing, distance }
+    }
+
+    #[test]
+    fn cues_only_when_they_single_out_the_target() {
+        let target = view(Topology::Queue, 6, 0.8, 3.0);
+        let groups = [target, view(Topology::Conversation, 3, 0.0, 6.0), view(Topology::Queue, 2, -0.5, 7.0)];
+        let got = cues(&groups);
+        assert_eq!(got, vec![Cue::Landmark, Cue::Left, Cue::Nearest, Cue::Largest]);
+        assert_eq!(cues(&groups[..2]), vec![Cue::Landmark, Cue::Topology, Cue::Left, Cue::Nearest, Cue::Largest]);
+        // Too close in bearing for "left", too close in size for "largest".
+        let groups = [target, view(Topology::Audience, 5, 0.6, 4.0)];
+        assert_eq!(cues(&groups), vec![Cue::Landmark, Cue::Topology]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for cue in cues(&[target, view(Topology::Conversation, 3, 0.0, 6.0)]) {
+            let text = referring(&mut rng, &[target, view(Topology::Conversation, 3, 0.0, 6.0)], cue);
+            assert!(!text.contains('{') && text.ends_with('.'), "{cue:?}: {text}");
+        }
     }
 }

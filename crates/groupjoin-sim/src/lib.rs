@@ -81,6 +81,8 @@ pub type Result<T, E = SimError> = std::result::Result<T, E>;
 pub struct SimParams {
     /// Topologies the target is drawn from, uniformly (default: all three).
     pub topologies: Vec<Topology>,
+    /// Fewest distractor groups (default: `0`).
+    pub min_distractors: usize,
     /// Most distractor groups (default: `2`).
     pub max_distractors: usize,
     /// Most bystanders (default: `4`).
@@ -95,12 +97,38 @@ pub struct SimParams {
     pub robot_radius: f64,
     /// Attempts before giving up on a scene (default: `200`).
     pub max_attempts: usize,
+    /// Where the robot stands and looks (default: [`RobotView::Target`]).
+    pub robot_view: RobotView,
+    /// How instructions pick out the target (default: [`Instructions::Landmark`]).
+    pub instructions: Instructions,
+}
+
+/// Where the simulated robot stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotView {
+    /// A few metres from the target group, looking at it (goal-prediction scenes).
+    Target,
+    /// A few metres from the middle of all groups, looking at that middle, so that the
+    /// target may be anywhere in view (grounding scenes: the robot's view must not give
+    /// the target away).
+    Scene,
+}
+
+/// How the simulated instruction singles out the target group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Instructions {
+    /// The paper's templates, always naming the target's landmark.
+    Landmark,
+    /// One of the [`language::Cue`]s that hold for the target, drawn uniformly: its
+    /// landmark, its topology or activity, its side, its distance or its size.
+    Referring,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
         Self {
             topologies: Topology::ALL.to_vec(),
+            min_distractors: 0,
             max_distractors: 2,
             max_bystanders: 4,
             max_obstacles: 3,
@@ -108,8 +136,48 @@ impl Default for SimParams {
             yaw_noise: 0.12,
             robot_radius: 0.3,
             max_attempts: 200,
+            robot_view: RobotView::Target,
+            instructions: Instructions::Landmark,
         }
     }
+}
+
+impl SimParams {
+    /// Settings for grounding scenes: one to three distractor groups, the robot looking at
+    /// the whole scene, and referring instructions.
+    pub fn grounding() -> Self {
+        Self {
+            min_distractors: 1,
+            max_distractors: 3,
+            robot_view: RobotView::Scene,
+            instructions: Instructions::Referring,
+            ..Self::default()
+        }
+    }
+}
+
+/// One group of a simulated scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimGroup {
+    /// Member ids, in formation order (a queue's head first).
+    pub members: Vec<u32>,
+    /// Its topology.
+    pub topology: Topology,
+    /// Its landmark.
+    pub kind: &'static LandmarkKind,
+}
+
+/// A simulated scene with what the simulator knows beyond `truth`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulated {
+    /// The scene.
+    pub scene: Scene,
+    /// Every group, the target first.
+    pub groups: Vec<SimGroup>,
+    /// The cues that single the target out in this scene.
+    pub cues: Vec<language::Cue>,
+    /// The cue the instruction uses.
+    pub cue: language::Cue,
 }
 
 impl SimParams {
@@ -129,6 +197,9 @@ impl SimParams {
         }
         if self.max_attempts == 0 {
             return bad("max_attempts", "must be at least 1");
+        }
+        if self.min_distractors > self.max_distractors {
+            return bad("min_distractors", "must not exceed max_distractors");
         }
         Ok(())
     }
@@ -179,6 +250,14 @@ impl Draft {
 /// [`SimError::InvalidParam`] for bad settings, [`SimError::NoScene`] when no valid scene
 /// was found in `params.max_attempts` tries.
 pub fn simulate<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name: &str) -> Result<Scene> {
+    Ok(simulate_detailed(rng, params, name)?.scene)
+}
+
+/// As [`simulate`], with every group and the instruction's cue.
+///
+/// # Errors
+/// As [`simulate`].
+pub fn simulate_detailed<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name: &str) -> Result<Simulated> {
     params.check()?;
     // The topology is drawn once, so that rejections do not skew the mix.
     let topology = *language::pick(rng, &params.topologies);
@@ -190,7 +269,7 @@ pub fn simulate<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name: &str) ->
     Err(SimError::NoScene { attempts: params.max_attempts })
 }
 
-fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, name: &str) -> Option<Scene> {
+fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, name: &str) -> Option<Simulated> {
     let kind = language::pick(rng, language::landmarks(topology));
     let place = Pose2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-PI..PI));
     let target = random_formation(rng, topology).placed(&place);
@@ -202,7 +281,8 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         return None;
     }
 
-    for _ in 0..rng.random_range(0..=params.max_distractors) {
+    let wanted = rng.random_range(params.min_distractors..=params.max_distractors);
+    for _ in 0..wanted {
         for _ in 0..20 {
             let t = Topology::ALL[rng.random_range(0..3)];
             let k = language::pick(rng, language::landmarks(t));
@@ -225,6 +305,9 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
                 break;
             }
         }
+    }
+    if draft.groups.len() < 1 + params.min_distractors {
+        return None;
     }
     for (f, _) in &draft.groups {
         draft.obstacles.push(landmark_obstacle(&f.landmark)?);
@@ -287,7 +370,14 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         *b = jitter(*b, rng);
     }
 
-    // The robot: a few metres from the target, in free space, looking at it.
+    // The robot: a few metres from what it looks at, in free space.
+    let centre = match params.robot_view {
+        RobotView::Target => centre,
+        RobotView::Scene => {
+            let sum = draft.groups.iter().fold(Point2::origin(), |acc, (f, _)| acc + f.centroid().coords);
+            Point2::from(sum.coords / draft.groups.len() as f64)
+        }
+    };
     let mut robot = None;
     for _ in 0..30 {
         let p = centre + random_offset(rng, 3.0, 6.0);
@@ -326,8 +416,41 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
     }
     people.sort_by_key(|p| p.id);
 
+    let mut groups = Vec::with_capacity(draft.groups.len());
+    let mut next = 0;
+    for (f, k) in &draft.groups {
+        let members = ids[next..next + f.members.len()].to_vec();
+        next += f.members.len();
+        groups.push(SimGroup { members, topology: f.topology, kind: k });
+    }
     let (target, kind) = &draft.groups[0];
-    let mut scene = Scene::new(name, language::instruction(rng, topology, kind), robot, people);
+    let (instruction, cues, cue) = match params.instructions {
+        Instructions::Landmark => {
+            (language::instruction(rng, topology, kind), vec![language::Cue::Landmark], language::Cue::Landmark)
+        }
+        Instructions::Referring => {
+            let eye = Pose2::new(robot.x, robot.y, robot.yaw);
+            let views: Vec<language::GroupView> = draft
+                .groups
+                .iter()
+                .zip(&groups)
+                .map(|((f, k), g)| {
+                    let local = eye.inverse_transform_point(&f.centroid());
+                    language::GroupView {
+                        topology: g.topology,
+                        kind: k,
+                        size: f.members.len(),
+                        bearing: local.y.atan2(local.x),
+                        distance: local.coords.norm(),
+                    }
+                })
+                .collect();
+            let cues = language::cues(&views);
+            let cue = *language::pick(rng, &cues);
+            (language::referring(rng, &views, cue), cues, cue)
+        }
+    };
+    let mut scene = Scene::new(name, instruction, robot, people);
     scene.obstacles = draft.specs.clone();
     scene.landmarks = draft
         .groups
@@ -345,7 +468,7 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         return None;
     }
     let judge = Judge::from_scene(&scene).ok()?;
-    judge.judge(&joiner).pose().then_some(scene)
+    judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue })
 }
 
 /// True when the members of group `g` stay clear of every obstacle and landmark.
@@ -381,9 +504,14 @@ pub fn write_dataset(dir: &Path, prefix: &str, count: usize, seed: u64, params: 
 
 /// Scene `i` of the set with `seed`, exactly as [`write_dataset`] writes it.
 pub fn scene_at(seed: u64, i: usize, prefix: &str, params: &SimParams) -> Result<Scene> {
+    Ok(detailed_at(seed, i, prefix, params)?.scene)
+}
+
+/// As [`scene_at`], with every group and the instruction's cue.
+pub fn detailed_at(seed: u64, i: usize, prefix: &str, params: &SimParams) -> Result<Simulated> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(i as u64);
-    simulate(&mut rng, params, &format!("{prefix}{i:05}"))
+    simulate_detailed(&mut rng, params, &format!("{prefix}{i:05}"))
 }
 
 /// The same people as a queue scene, told to be an audience: the group, standing in one

@@ -1,0 +1,60 @@
+//! `join_goal` stage by stage and end to end for 5, 10, 20 and 40 people, and the model
+//! loading time (criterion). Run with `RAYON_NUM_THREADS=2 cargo bench --bench pipeline`.
+
+mod common;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use groupjoin::partition::hypotheses;
+use groupjoin::ranker::{LandmarkInput, SceneInput};
+use groupjoin::{JoinOptions, Pipeline};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let dir = groupjoin::default_weights_dir();
+    let pipeline = Pipeline::from_dir(&dir).unwrap();
+    let ranker = groupjoin::ranker::Ranker::from_dir(dir.join("ranker")).unwrap();
+    let opts = JoinOptions::default();
+    let mut group = c.benchmark_group("pipeline");
+    group.sample_size(30);
+    group.bench_function("load all models", |b| b.iter(|| Pipeline::from_dir(&dir).unwrap()));
+    for n in [5, 10, 20, 40] {
+        let (obs, text) = common::scene(n);
+        let people = obs.place().unwrap();
+        group.bench_with_input(BenchmarkId::new("join_goal", n), &n, |b, _| {
+            b.iter(|| pipeline.join_goal_with(black_box(&obs), &text, &opts).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("stage: hypotheses", n), &n, |b, _| {
+            b.iter(|| hypotheses(black_box(&people)).unwrap())
+        });
+        let labels: Vec<&str> = obs.landmarks.iter().map(|l| l.label.as_str()).collect();
+        let mut texts = vec![text.as_str()];
+        texts.extend(&labels);
+        group.bench_with_input(BenchmarkId::new("stage: text (instruction + labels)", n), &n, |b, _| {
+            b.iter(|| pipeline.text_encoder().encode_batch(black_box(&texts)).unwrap())
+        });
+        let mut enc = pipeline.text_encoder().encode_batch(&texts).unwrap().into_iter();
+        let instruction = enc.next().unwrap();
+        let landmarks: Vec<LandmarkInput> = obs
+            .landmarks
+            .iter()
+            .zip(enc)
+            .map(|(l, e)| LandmarkInput { label_embedding: e.embedding, outline: l.outline.clone() })
+            .collect();
+        let cands: Vec<Vec<u32>> =
+            hypotheses(&people).unwrap().as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
+        let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
+        group.bench_with_input(
+            BenchmarkId::new(format!("stage: ranking ({} candidates)", cands.len()), n),
+            &n,
+            |b, _| b.iter(|| ranker.rank(black_box(&scene), &instruction, &cands).unwrap()),
+        );
+        let group_ids = &cands[0];
+        group.bench_with_input(BenchmarkId::new("stage: goal (join_group)", n), &n, |b, _| {
+            b.iter(|| pipeline.join_group(black_box(&obs), &text, group_ids, &opts).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

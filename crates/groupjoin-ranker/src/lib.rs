@@ -1,0 +1,207 @@
+//! The hypothesis ranker of groupjoin (the paper's section "Hypothesis Ranking"): a
+//! GeoEncoder scores every candidate group of a scene against the instruction in one
+//! batched forward pass, and a topology head says whether the best one is a queue, a
+//! conversation or an audience.
+//!
+//! - [`features`]: robot-frame person and landmark tokens ([`SceneInput`] ->
+//!   [`SceneFeatures`]) and the instruction's token states ([`TextFeatures`]);
+//! - [`model`]: the network ([`Config`], [`GeoEncoder`]) and the dynamic-margin ranking
+//!   loss;
+//! - [`negatives`]: perturbed negatives of the true group for training;
+//! - [`Ranker`]: the shipped weights loaded once, [`Ranker::rank`] per query;
+//! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log).
+//!
+//! This release ranks top-down scenes (people, facing, landmarks, instruction); the image
+//! embedding that FiLM modulates is an input of [`model::SceneBatch`], so that an image
+//! tower can supply it later. Candidates come from `groupjoin-partition`.
+//!
+//! ```no_run
+//! use groupjoin_geometry::{math::Point2, Person, Pose2};
+//! use groupjoin_ranker::{Ranker, SceneInput};
+//! use groupjoin_text::TextEncoder;
+//!
+//! let ranker = Ranker::from_dir("weights/ranker")?;
+//! let text = TextEncoder::from_dir("weights/text-encoder")?;
+//! let people: Vec<Person> = (0..4).map(|i| Person::new(i, Point2::new(3.0, i as f64 * 0.8), Some(0.0))).collect();
+//! let scene = SceneInput { robot: Pose2::identity(), people: &people, landmarks: &[] };
+//! let ranking = ranker.rank(&scene, &text.encode("Join the queue.")?, &[vec![0, 1, 2, 3], vec![0, 1]])?;
+//! println!("best hypothesis {} ({}), scores {:?}", ranking.best, ranking.topology, ranking.scores);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub use candle_core;
+pub use candle_nn;
+
+pub mod features;
+pub mod model;
+pub mod negatives;
+pub mod train;
+
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+use groupjoin_geometry::PersonId;
+use groupjoin_scene::Topology;
+use groupjoin_text::TextEncoding;
+
+pub use features::{LandmarkInput, SceneFeatures, SceneInput, TextFeatures};
+pub use model::{Config, GeoEncoder};
+
+/// Everything that can go wrong loading, running or training the ranker.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RankerError {
+    /// A file could not be read or written.
+    #[error("{}: {source}", file.display())]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// `config.json` is malformed.
+    #[error("{}: {source}", file.display())]
+    Config {
+        /// The file.
+        file: PathBuf,
+        /// The parser's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A tensor operation failed (a weight missing or misshapen, typically).
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+    /// The input cannot be ranked.
+    #[error("ranker input: {0}")]
+    Input(String),
+    /// The caller's per-epoch validation failed.
+    #[error("validation: {0}")]
+    Validation(String),
+}
+
+/// `Result` with [`RankerError`].
+pub type Result<T, E = RankerError> = std::result::Result<T, E>;
+
+/// The ranking of one scene's hypotheses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ranking {
+    /// One score per hypothesis, in `[-1, 1]`, higher is better.
+    pub scores: Vec<f32>,
+    /// Index of the best hypothesis.
+    pub best: usize,
+    /// The best hypothesis's topology.
+    pub topology: Topology,
+    /// Probabilities of queue, conversation, audience for the best hypothesis.
+    pub topology_probs: [f32; 3],
+}
+
+impl Ranking {
+    /// Hypothesis indices from best to worst.
+    pub fn order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.scores.len()).collect();
+        order.sort_by(|&a, &b| self.scores[b].total_cmp(&self.scores[a]));
+        order
+    }
+}
+
+/// The trained ranker, loaded once.
+#[derive(Debug)]
+pub struct Ranker {
+    model: GeoEncoder,
+}
+
+impl Ranker {
+    /// Loads `config.json` and `model.safetensors` from `dir`, on the CPU.
+    ///
+    /// # Errors
+    /// [`RankerError::Io`], [`RankerError::Config`] or [`RankerError::Candle`] naming what
+    /// is missing or malformed.
+    pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
+        let dir = dir.as_ref();
+        let read = |name: &str| {
+            let file = dir.join(name);
+            std::fs::read(&file).map_err(|source| RankerError::Io { file, source })
+        };
+        let cfg: Config = serde_json::from_slice(&read("config.json")?)
+            .map_err(|source| RankerError::Config { file: dir.join("config.json"), source })?;
+        let device = Device::Cpu;
+        let vb = VarBuilder::from_buffered_safetensors(read("model.safetensors")?, DType::F32, &device)?;
+        Ok(Self { model: GeoEncoder::new(&cfg, vb)? })
+    }
+
+    /// Wraps a model (a freshly trained one, say).
+    pub fn from_model(model: GeoEncoder) -> Self {
+        Self { model }
+    }
+
+    /// The network.
+    pub fn model(&self) -> &GeoEncoder {
+        &self.model
+    }
+
+    /// Scores every hypothesis (lists of person ids) of a scene against an instruction.
+    ///
+    /// # Errors
+    /// [`RankerError::Input`] for an empty hypothesis list, a hypothesis that is empty or
+    /// names someone not in the scene, or a bad scene (see
+    /// [`features::scene_features`]).
+    pub fn rank(&self, scene: &SceneInput<'_>, text: &TextEncoding, hypotheses: &[Vec<PersonId>]) -> Result<Ranking> {
+        let cfg = self.model.config();
+        let features = features::scene_features(scene, cfg.scale, cfg.text_dim)?;
+        let members = hypotheses.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>>>()?;
+        self.rank_features(&features, &TextFeatures::from_encoding(text)?, &members)
+    }
+
+    /// As [`Ranker::rank`], on precomputed features, hypotheses as token indices.
+    ///
+    /// # Errors
+    /// As [`Ranker::rank`].
+    pub fn rank_features(
+        &self,
+        scene: &SceneFeatures,
+        text: &TextFeatures,
+        hypotheses: &[Vec<usize>],
+    ) -> Result<Ranking> {
+        rank_features_with(&self.model, scene, text, hypotheses)
+    }
+}
+
+/// [`Ranker::rank_features`] with any model (one being trained, say).
+///
+/// # Errors
+/// As [`Ranker::rank`].
+pub fn rank_features_with(
+    model: &GeoEncoder,
+    scene: &SceneFeatures,
+    text: &TextFeatures,
+    hypotheses: &[Vec<usize>],
+) -> Result<Ranking> {
+    let device = Device::Cpu;
+    if hypotheses.is_empty() {
+        return Err(RankerError::Input("no hypotheses to rank".into()));
+    }
+    if let Some(i) = hypotheses.iter().position(|h| h.is_empty() || h.iter().any(|&m| m >= scene.ids.len())) {
+        return Err(RankerError::Input(format!("hypothesis {i} is empty or names a token outside the scene")));
+    }
+    let cfg = model.config();
+    let batch = features::scene_batch(&[scene], &[text], cfg.text_dim, &device)?;
+    let (p, l) = (batch.people.dim(1)?, batch.landmarks.dim(1)?);
+    let enc = model.encode(&batch)?;
+    let r = hypotheses.len();
+    let membership: Vec<u32> = hypotheses.iter().flat_map(|h| features::membership_row(scene, h, p, l)).collect();
+    let membership = Tensor::from_vec(membership, (r, p + l), &device)?;
+    let rows = Tensor::zeros(r, DType::U32, &device)?;
+    let stats: Vec<f32> = hypotheses.iter().flat_map(|h| features::hypothesis_features(scene, h)).collect();
+    let stats = Tensor::from_vec(stats, (r, model::HYPOTHESIS_FEATURES), &device)?;
+    let (scores, topology) = model.score(&enc, &rows, &membership, &stats)?;
+    let scores: Vec<f32> = scores.to_vec1()?;
+    if scores.iter().any(|s| !s.is_finite()) {
+        return Err(RankerError::Input("the model produced a non-finite score".into()));
+    }
+    let best = (0..r).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
+    let probs = candle_nn::ops::softmax(&topology.get(best)?, 0)?.to_vec1::<f32>()?;
+    let t = (0..3).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
+    Ok(Ranking { scores, best, topology: Topology::ALL[t], topology_probs: [probs[0], probs[1], probs[2]] })
+}

@@ -1,0 +1,420 @@
+//! The GeoEncoder (the paper's section "Hypothesis Ranking" and its grounding figure),
+//! candle style: [`Config`] + [`GeoEncoder::new`] + a scene pass and a hypothesis pass.
+//!
+//! - **Tokens**: one per person (robot-frame position, facing, bearing and distance) and
+//!   one per landmark (its label's sentence embedding plus centroid and extent);
+//! - **person-language cross-attention** of every token over the instruction's token
+//!   states. It does not depend on the hypothesis, so [`GeoEncoder::encode`] runs it once
+//!   per scene and instruction;
+//! - per hypothesis ([`GeoEncoder::score`]): an additive membership embedding (member,
+//!   non-member, landmark), two layers of **person-person self-attention**, masked mean
+//!   pools of members and of everyone, and a group token that attends to the instruction
+//!   once more;
+//! - a few per-hypothesis summaries that mean pools cannot see (size, spread, the gap
+//!   to the nearest non-member, the largest gap inside, place relative to the robot)
+//!   join the pools;
+//! - the pooled geometry becomes **FiLM parameters** `(delta_gamma, beta)` that modulate
+//!   the **image embedding**, `e (1 + delta_gamma) + beta`. The image embedding is an
+//!   input: top-down scenes pass `None` and get a learned embedding in its place, and
+//!   the SigLIP2 image tower will pass its own;
+//! - the fused embedding's **cosine with the projected text embedding** is the score, and
+//!   a **topology head** reads the fused embedding and the text.
+//!
+//! Only differentiable ops are used: layer norm is written out and the attention softmax
+//! is `candle_nn::ops::softmax` (candle 0.11's fused layer norm and `softmax_last_dim`
+//! have no backward). A test checks that every variable gets a gradient.
+//!
+//! Shapes: `people (B, P, 8)`, `person_mask (B, P)`, `landmarks (B, L, 3)`,
+//! `labels (B, L, 384)`, `landmark_mask (B, L)`, `text_tokens (B, T, 384)`,
+//! `text_mask (B, T)`, `text_embedding (B, 384)`; hypothesis rows `rows (R)` u32 into
+//! `B`, `stats (R, 9)`, `membership (R, P + L)` u32 codes ([`NON_MEMBER`], [`MEMBER`], [`LANDMARK`],
+//! [`PADDING`]) -> `scores (R)`, `topology (R, 3)`.
+
+use candle_core::{D, DType, Module, Result, Tensor};
+use candle_nn::{Embedding, Init, Linear, VarBuilder, embedding, linear};
+use serde::{Deserialize, Serialize};
+
+/// Features of a person token.
+pub const PERSON_FEATURES: usize = 8;
+/// Geometric features of a landmark token.
+pub const LANDMARK_FEATURES: usize = 3;
+/// Per-hypothesis geometric summaries ([`crate::features::hypothesis_features`]).
+pub const HYPOTHESIS_FEATURES: usize = 9;
+/// Membership code of a person outside the hypothesis.
+pub const NON_MEMBER: u32 = 0;
+/// Membership code of a member.
+pub const MEMBER: u32 = 1;
+/// Membership code of a landmark token.
+pub const LANDMARK: u32 = 2;
+/// Membership code of padding.
+pub const PADDING: u32 = 3;
+
+/// The network's configuration (`weights/ranker/config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    /// Token width (default: `64`).
+    #[serde(default = "default_dim")]
+    pub dim: usize,
+    /// Attention heads (default: `4`).
+    #[serde(default = "default_heads")]
+    pub heads: usize,
+    /// Self-attention layers per hypothesis (default: `2`).
+    #[serde(default = "default_layers")]
+    pub layers: usize,
+    /// Width of the image embedding and of the score space (default: `128`).
+    #[serde(default = "default_embed")]
+    pub embed_dim: usize,
+    /// Width of the text encoder's states (default: `384`, all-MiniLM-L6-v2).
+    #[serde(default = "default_text_dim")]
+    pub text_dim: usize,
+    /// Metres per unit of the position features (default: `4.0`).
+    #[serde(default = "default_scale")]
+    pub scale: f64,
+}
+
+fn default_dim() -> usize {
+    64
+}
+fn default_heads() -> usize {
+    4
+}
+fn default_layers() -> usize {
+    2
+}
+fn default_embed() -> usize {
+    128
+}
+fn default_text_dim() -> usize {
+    384
+}
+fn default_scale() -> f64 {
+    4.0
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            dim: default_dim(),
+            heads: default_heads(),
+            layers: default_layers(),
+            embed_dim: default_embed(),
+            text_dim: default_text_dim(),
+            scale: default_scale(),
+        }
+    }
+}
+
+/// A batch of scenes with their instructions.
+#[derive(Debug, Clone)]
+pub struct SceneBatch {
+    /// `(B, P, 8)`.
+    pub people: Tensor,
+    /// `(B, P)`, 1 for real people.
+    pub person_mask: Tensor,
+    /// `(B, L, 3)`.
+    pub landmarks: Tensor,
+    /// `(B, L, text_dim)`: the landmark labels' sentence embeddings.
+    pub labels: Tensor,
+    /// `(B, L)`, 1 for real landmarks.
+    pub landmark_mask: Tensor,
+    /// `(B, T, text_dim)`.
+    pub text_tokens: Tensor,
+    /// `(B, T)`, 1 for real tokens.
+    pub text_mask: Tensor,
+    /// `(B, text_dim)`.
+    pub text_embedding: Tensor,
+    /// `(B, P + L, P + L)`: distances between tokens (people and landmark centres), in
+    /// units of `scale`; 0 for padding.
+    pub distances: Tensor,
+    /// `(B, embed_dim)`: the image embedding; `None` for top-down scenes.
+    pub image: Option<Tensor>,
+}
+
+/// What [`GeoEncoder::encode`] keeps of a scene for scoring its hypotheses.
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    tokens: Tensor,
+    distances: Tensor,
+    token_mask: Tensor,
+    text: Tensor,
+    text_mask: Tensor,
+    text_vec: Tensor,
+    image: Tensor,
+}
+
+/// Layer norm written with differentiable ops.
+#[derive(Debug, Clone)]
+struct Norm {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+impl Norm {
+    fn new(dim: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            weight: vb.get_with_hints(dim, "weight", Init::Const(1.0))?,
+            bias: vb.get_with_hints(dim, "bias", Init::Const(0.0))?,
+        })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mean = x.mean_keepdim(D::Minus1)?;
+        let centred = x.broadcast_sub(&mean)?;
+        let var = centred.sqr()?.mean_keepdim(D::Minus1)?;
+        centred.broadcast_div(&(var + 1e-5)?.sqrt()?)?.broadcast_mul(&self.weight)?.broadcast_add(&self.bias)
+    }
+}
+
+/// Multi-head attention of `x (B, N, d)` over `ctx (B, M, d)` with a key mask `(B, M)`.
+#[derive(Debug, Clone)]
+struct Attention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+    heads: usize,
+}
+
+impl Attention {
+    fn new(dim: usize, heads: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            q: linear(dim, dim, vb.pp("q"))?,
+            k: linear(dim, dim, vb.pp("k"))?,
+            v: linear(dim, dim, vb.pp("v"))?,
+            o: linear(dim, dim, vb.pp("o"))?,
+            heads,
+        })
+    }
+
+    fn forward(&self, x: &Tensor, ctx: &Tensor, key_mask: &Tensor, bias: Option<&Tensor>) -> Result<Tensor> {
+        let (b, n, d) = x.dims3()?;
+        let m = ctx.dim(1)?;
+        let (h, dh) = (self.heads, d / self.heads);
+        let split = |t: Tensor, len: usize| t.reshape((b, len, h, dh))?.transpose(1, 2)?.contiguous();
+        let q = split(self.q.forward(x)?, n)?;
+        let k = split(self.k.forward(ctx)?, m)?;
+        let v = split(self.v.forward(ctx)?, m)?;
+        let att = (q.matmul(&k.t()?)? / (dh as f64).sqrt())?;
+        // Masked keys get a large negative logit; every row has at least one real key.
+        let mask = ((key_mask - 1.0)? * 1e9)?.reshape((b, 1, 1, m))?;
+        let mut att = att.broadcast_add(&mask)?;
+        if let Some(bias) = bias {
+            att = att.broadcast_add(bias)?;
+        }
+        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
+        let out = att.matmul(&v)?.transpose(1, 2)?.reshape((b, n, d))?;
+        self.o.forward(&out)
+    }
+}
+
+/// A pre-norm block: attention over a context, then a two-layer MLP, both residual.
+/// Self-attention blocks also learn, per head, how fast attention decays with the
+/// distance between two tokens: dot products of absolute positions cannot express
+/// "near me", which is what a formation is made of.
+#[derive(Debug, Clone)]
+struct Block {
+    distance: Option<Tensor>,
+    norm1: Norm,
+    attention: Attention,
+    norm2: Norm,
+    up: Linear,
+    down: Linear,
+}
+
+impl Block {
+    fn new(dim: usize, heads: usize, spatial: bool, vb: VarBuilder) -> Result<Self> {
+        let distance = if spatial { Some(vb.get_with_hints(heads, "distance", Init::Const(0.5))?) } else { None };
+        Ok(Self {
+            distance,
+            norm1: Norm::new(dim, vb.pp("norm1"))?,
+            attention: Attention::new(dim, heads, vb.pp("attention"))?,
+            norm2: Norm::new(dim, vb.pp("norm2"))?,
+            up: linear(dim, 2 * dim, vb.pp("mlp.up"))?,
+            down: linear(2 * dim, dim, vb.pp("mlp.down"))?,
+        })
+    }
+
+    /// Self-attention when `ctx` is `None`; `distances (B, N, N)` for spatial blocks.
+    fn forward(
+        &self,
+        x: &Tensor,
+        ctx: Option<&Tensor>,
+        key_mask: &Tensor,
+        distances: Option<&Tensor>,
+    ) -> Result<Tensor> {
+        let h = self.norm1.forward(x)?;
+        let bias = match (&self.distance, distances) {
+            (Some(w), Some(d)) => {
+                let (b, n, m) = d.dims3()?;
+                // softplus keeps the decay non-negative.
+                let rate = (w.exp()? + 1.0)?.log()?.reshape((1, w.dim(0)?, 1, 1))?;
+                Some(d.reshape((b, 1, n, m))?.broadcast_mul(&rate)?.neg()?)
+            }
+            _ => None,
+        };
+        let x = (x + self.attention.forward(&h, ctx.unwrap_or(&h), key_mask, bias.as_ref())?)?;
+        let h = self.down.forward(&self.up.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?;
+        x + h
+    }
+}
+
+/// The GeoEncoder ranker.
+#[derive(Debug)]
+pub struct GeoEncoder {
+    cfg: Config,
+    person_in: Linear,
+    person_hidden: Linear,
+    landmark_in: Linear,
+    label_in: Linear,
+    text_in: Linear,
+    cross: Block,
+    membership: Embedding,
+    layers: Vec<Block>,
+    group_text: Block,
+    film_hidden: Linear,
+    film: Linear,
+    image: Tensor,
+    fused_out: Linear,
+    text_out: Linear,
+    topology_hidden: Linear,
+    topology_out: Linear,
+}
+
+impl GeoEncoder {
+    /// Builds the model, its weights named under `vb`.
+    pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
+        let (d, e, t) = (cfg.dim, cfg.embed_dim, cfg.text_dim);
+        if d == 0 || cfg.heads == 0 || !d.is_multiple_of(cfg.heads) {
+            candle_core::bail!("config.dim ({d}) must be a positive multiple of config.heads ({})", cfg.heads);
+        }
+        Ok(Self {
+            person_in: linear(PERSON_FEATURES, d, vb.pp("people.input"))?,
+            person_hidden: linear(d, d, vb.pp("people.hidden"))?,
+            landmark_in: linear(LANDMARK_FEATURES + 1, d, vb.pp("landmarks.input"))?,
+            label_in: linear(t, d, vb.pp("landmarks.label"))?,
+            text_in: linear(t, d, vb.pp("text.tokens"))?,
+            cross: Block::new(d, cfg.heads, false, vb.pp("cross"))?,
+            membership: embedding(4, d, vb.pp("membership"))?,
+            layers: (0..cfg.layers)
+                .map(|i| Block::new(d, cfg.heads, true, vb.pp(format!("self.{i}"))))
+                .collect::<Result<_>>()?,
+            group_text: Block::new(d, cfg.heads, false, vb.pp("group_text"))?,
+            film_hidden: linear(3 * d + HYPOTHESIS_FEATURES, 2 * d, vb.pp("film.hidden"))?,
+            film: linear(2 * d, 2 * e, vb.pp("film.out"))?,
+            image: vb.get_with_hints(e, "image.topdown", Init::Randn { mean: 0.0, stdev: 1.0 })?,
+            fused_out: linear(e, e, vb.pp("fused"))?,
+            text_out: linear(t, e, vb.pp("text.embedding"))?,
+            topology_hidden: linear(2 * e, d, vb.pp("topology.hidden"))?,
+            topology_out: linear(d, 3, vb.pp("topology.out"))?,
+            cfg: cfg.clone(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The scene pass: tokens, their cross-attention over the instruction, the projected
+    /// text embedding and the image embedding.
+    pub fn encode(&self, x: &SceneBatch) -> Result<Encoded> {
+        let b = x.people.dim(0)?;
+        let people = self.person_hidden.forward(&self.person_in.forward(&x.people)?.gelu_erf()?)?;
+        // How strongly the instruction names each landmark: the cosine of its label's
+        // embedding with the instruction's (both are unit vectors from the same encoder).
+        let named = x.labels.broadcast_mul(&x.text_embedding.unsqueeze(1)?)?.sum_keepdim(D::Minus1)?;
+        let geometry = Tensor::cat(&[&x.landmarks, &named], D::Minus1)?;
+        let landmarks = (self.landmark_in.forward(&geometry)? + self.label_in.forward(&x.labels)?)?;
+        let tokens = Tensor::cat(&[&people, &landmarks], 1)?;
+        let token_mask = Tensor::cat(&[&x.person_mask, &x.landmark_mask], 1)?;
+        let text = self.text_in.forward(&x.text_tokens)?;
+        let tokens = self.cross.forward(&tokens, Some(&text), &x.text_mask, None)?;
+        let text_vec = normalize(&self.text_out.forward(&x.text_embedding)?)?;
+        let image = match &x.image {
+            Some(image) => image.clone(),
+            None => self.image.unsqueeze(0)?.broadcast_as((b, self.cfg.embed_dim))?.contiguous()?,
+        };
+        Ok(Encoded {
+            tokens,
+            distances: x.distances.clone(),
+            token_mask,
+            text,
+            text_mask: x.text_mask.clone(),
+            text_vec,
+            image,
+        })
+    }
+
+    /// The hypothesis pass: `rows (R)` picks each hypothesis's scene in the batch,
+    /// `membership (R, P + L)` marks its members and `stats (R, HYPOTHESIS_FEATURES)` are
+    /// its [`crate::features::hypothesis_features`]. Returns the scores `(R)` in `[-1, 1]`
+    /// and the topology logits `(R, 3)`.
+    pub fn score(&self, enc: &Encoded, rows: &Tensor, membership: &Tensor, stats: &Tensor) -> Result<(Tensor, Tensor)> {
+        let r = rows.dim(0)?;
+        let mask = enc.token_mask.index_select(rows, 0)?;
+        let distances = enc.distances.index_select(rows, 0)?;
+        let mut h = enc.tokens.index_select(rows, 0)?.broadcast_add(&self.membership.forward(membership)?)?;
+        for layer in &self.layers {
+            h = layer.forward(&h, None, &mask, Some(&distances))?;
+        }
+        let member = membership.eq(MEMBER)?.to_dtype(DType::F32)?;
+        let pool = |m: &Tensor| -> Result<Tensor> {
+            let m3 = m.unsqueeze(2)?;
+            h.broadcast_mul(&m3)?.sum(1)?.broadcast_div(&(m3.sum(1)? + 1e-6)?)
+        };
+        let (members, everyone) = (pool(&member)?, pool(&mask)?);
+        let text = enc.text.index_select(rows, 0)?;
+        let text_mask = enc.text_mask.index_select(rows, 0)?;
+        let group = self.group_text.forward(&members.unsqueeze(1)?, Some(&text), &text_mask, None)?.squeeze(1)?;
+        let film = self
+            .film
+            .forward(&self.film_hidden.forward(&Tensor::cat(&[&members, &everyone, &group, stats], 1)?)?.gelu_erf()?)?;
+        let e = self.cfg.embed_dim;
+        let (dg, beta) = (film.narrow(1, 0, e)?, film.narrow(1, e, e)?);
+        let image = enc.image.index_select(rows, 0)?;
+        let fused = self.fused_out.forward(&((image * (dg + 1.0)?)? + beta)?)?;
+        let text_vec = enc.text_vec.index_select(rows, 0)?;
+        let scores = (normalize(&fused)? * &text_vec)?.sum(1)?;
+        let topology = self
+            .topology_out
+            .forward(&self.topology_hidden.forward(&Tensor::cat(&[&normalize(&fused)?, &text_vec], 1)?)?.gelu_erf()?)?;
+        debug_assert_eq!(scores.dim(0)?, r);
+        Ok((scores, topology))
+    }
+}
+
+fn normalize(x: &Tensor) -> Result<Tensor> {
+    x.broadcast_div(&(x.sqr()?.sum_keepdim(1)? + 1e-12)?.sqrt()?)
+}
+
+/// The dynamic-margin ranking loss of one query (the paper's section "Hypothesis
+/// Ranking"): for every pair of its hypotheses whose F1 with the truth differs by more
+/// than `min_gap`, `max(0, hypothesis_margin * gap - (s_better - s_worse))`, averaged.
+/// `scores (K)`; `f1` the K F1 values. `None` when no pair qualifies.
+pub fn hypothesis_loss(scores: &Tensor, f1: &[f32], hypothesis_margin: f32, min_gap: f32) -> Result<Option<Tensor>> {
+    let (mut better, mut worse, mut margins) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, &fi) in f1.iter().enumerate() {
+        for (j, &fj) in f1.iter().enumerate() {
+            if fi - fj > min_gap {
+                better.push(i as u32);
+                worse.push(j as u32);
+                margins.push(hypothesis_margin * (fi - fj));
+            }
+        }
+    }
+    if better.is_empty() {
+        return Ok(None);
+    }
+    let device = scores.device();
+    let n = better.len();
+    let sb = scores.index_select(&Tensor::from_vec(better, n, device)?, 0)?;
+    let sw = scores.index_select(&Tensor::from_vec(worse, n, device)?, 0)?;
+    let margins = Tensor::from_vec(margins, n, device)?;
+    Ok(Some((margins - (sb - sw)?)?.relu()?.mean_all()?))
+}
+
+/// The text-pair term: `max(0, margin - (s_matching - s_mismatched))`, averaged over the
+/// pairs. `positive` and `negative` are `(N)` scores of the same hypotheses.
+pub fn text_loss(positive: &Tensor, negative: &Tensor, margin: f64) -> Result<Tensor> {
+    ((negative - positive)? + margin)?.relu()?.mean_all()
+}

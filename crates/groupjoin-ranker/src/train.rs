@@ -1,0 +1,330 @@
+//! Training the ranker: AdamW over shuffled mini-batches of scenes, the dynamic-margin
+//! ranking loss over hypothesis pairs and text pairs plus a topology cross-entropy, a
+//! checkpoint per epoch that a later run resumes from, and a log line per epoch with a
+//! validation figure supplied by the caller (this crate does not generate hypotheses).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+
+use crate::features::{SceneFeatures, TextFeatures, hypothesis_features, membership_row, scene_batch};
+use crate::model::{Config, GeoEncoder, HYPOTHESIS_FEATURES, text_loss};
+use crate::{RankerError, Result};
+
+/// Margin per unit of F1 gap for hypothesis pairs (the paper's 0.3).
+pub const HYPOTHESIS_MARGIN: f32 = 0.3;
+/// Fixed margin for text pairs (the paper's 0.2).
+pub const TEXT_MARGIN: f64 = 0.2;
+/// Smallest F1 gap for a hypothesis pair to count (the paper's 0.05).
+pub const MIN_GAP: f32 = 0.05;
+/// Weight of the topology cross-entropy.
+pub const TOPOLOGY_WEIGHT: f64 = 0.5;
+
+/// One training scene.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// The scene.
+    pub scene: SceneFeatures,
+    /// Its instruction.
+    pub text: TextFeatures,
+    /// An instruction that describes another group, or another kind of group.
+    pub mismatched: TextFeatures,
+    /// Hypotheses as member token indices; the first is the true group.
+    pub hypotheses: Vec<Vec<usize>>,
+    /// F1 of each hypothesis with the true group (the first is 1).
+    pub f1: Vec<f32>,
+    /// Index of the true topology in `Topology::ALL`.
+    pub topology: u32,
+}
+
+/// Settings of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOptions {
+    /// Epochs in all (a resumed run goes on to this number).
+    pub epochs: usize,
+    /// Scenes per mini-batch.
+    pub batch_size: usize,
+    /// AdamW learning rate.
+    pub learning_rate: f64,
+    /// Seed of the initialisation and of the shuffles.
+    pub seed: u64,
+    /// Directory for `epoch_N.safetensors` checkpoints and `log.jsonl`.
+    pub run_dir: PathBuf,
+}
+
+/// The parts of a mini-batch's loss.
+#[derive(Debug)]
+pub struct Loss {
+    /// Their weighted sum, to minimise.
+    pub total: Tensor,
+    /// Hypothesis-pair ranking term.
+    pub hypothesis: f32,
+    /// Text-pair ranking term.
+    pub text: f32,
+    /// Topology cross-entropy.
+    pub topology: f32,
+}
+
+/// The loss of a mini-batch: every scene is encoded with its instruction and with the
+/// mismatched one; all its hypotheses are scored with the first, the true group with the
+/// second.
+///
+/// # Errors
+/// [`RankerError::Input`] for an empty batch or a sample without hypotheses.
+pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> Result<Loss> {
+    if samples.iter().any(|s| s.hypotheses.is_empty() || s.hypotheses.len() != s.f1.len()) {
+        return Err(RankerError::Input("a sample needs hypotheses with one F1 each".into()));
+    }
+    let cfg = model.config();
+    let scenes: Vec<&SceneFeatures> = samples.iter().flat_map(|s| [&s.scene, &s.scene]).collect();
+    let texts: Vec<&TextFeatures> = samples.iter().flat_map(|s| [&s.text, &s.mismatched]).collect();
+    let batch = scene_batch(&scenes, &texts, cfg.text_dim, device)?;
+    let (p, l) = (batch.people.dim(1)?, batch.landmarks.dim(1)?);
+    let enc = model.encode(&batch)?;
+    let (mut rows, mut membership, mut stats) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut better, mut worse, mut margins) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut truth_rows, mut mismatched_rows, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, s) in samples.iter().enumerate() {
+        let offset = rows.len() as u32;
+        for h in &s.hypotheses {
+            rows.push(2 * i as u32);
+            membership.extend(membership_row(&s.scene, h, p, l));
+            stats.extend(hypothesis_features(&s.scene, h));
+        }
+        for (a, &fa) in s.f1.iter().enumerate() {
+            for (b, &fb) in s.f1.iter().enumerate() {
+                if fa - fb > MIN_GAP {
+                    better.push(offset + a as u32);
+                    worse.push(offset + b as u32);
+                    margins.push(HYPOTHESIS_MARGIN * (fa - fb));
+                }
+            }
+        }
+        truth_rows.push(offset);
+        mismatched_rows.push(rows.len() as u32);
+        rows.push(2 * i as u32 + 1);
+        membership.extend(membership_row(&s.scene, &s.hypotheses[0], p, l));
+        stats.extend(hypothesis_features(&s.scene, &s.hypotheses[0]));
+        labels.push(s.topology);
+    }
+    let r = rows.len();
+    let ids = |v: Vec<u32>| {
+        let n = v.len();
+        Tensor::from_vec(v, n, device)
+    };
+    let stats = Tensor::from_vec(stats, (r, HYPOTHESIS_FEATURES), device)?;
+    let (scores, topology) =
+        model.score(&enc, &ids(rows)?, &Tensor::from_vec(membership, (r, p + l), device)?, &stats)?;
+    let hypothesis = if better.is_empty() {
+        Tensor::zeros((), DType::F32, device)?
+    } else {
+        let n = margins.len();
+        let gap = (scores.index_select(&ids(better)?, 0)? - scores.index_select(&ids(worse)?, 0)?)?;
+        (Tensor::from_vec(margins, n, device)? - gap)?.relu()?.mean_all()?
+    };
+    let truth_rows = ids(truth_rows)?;
+    let text = text_loss(
+        &scores.index_select(&truth_rows, 0)?,
+        &scores.index_select(&ids(mismatched_rows)?, 0)?,
+        TEXT_MARGIN,
+    )?;
+    let topo = candle_nn::loss::cross_entropy(&topology.index_select(&truth_rows, 0)?, &ids(labels)?)?;
+    let total = ((&hypothesis + &text)? + (&topo * TOPOLOGY_WEIGHT)?)?;
+    Ok(Loss { hypothesis: hypothesis.to_scalar()?, text: text.to_scalar()?, topology: topo.to_scalar()?, total })
+}
+
+/// Re-draws every variable of a freshly built model from a seeded RNG (candle's CPU
+/// device has no settable seed, and runs must be reproducible): uniform with each
+/// variable's initial spread, normal(0, 1) for embeddings, layer norms left as built.
+pub fn reseed(varmap: &VarMap, seed: u64) -> Result<()> {
+    use rand::RngExt;
+    let data = varmap.data().lock().expect("the var map lock is never poisoned");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let normal = rand_distr::Normal::new(0.0f32, 1.0).expect("a valid normal");
+    for name in names {
+        let var = &data[name];
+        if name.contains("norm") {
+            continue;
+        }
+        let shape = var.shape().clone();
+        let n = shape.elem_count();
+        let values: Vec<f32> = if name.contains("membership") || name.contains("image") {
+            (0..n).map(|_| rand_distr::Distribution::sample(&normal, &mut rng)).collect()
+        } else {
+            let std = var.as_tensor().flatten_all()?.sqr()?.mean_all()?.to_scalar::<f32>()?.sqrt();
+            let bound = std * 3f32.sqrt();
+            (0..n).map(|_| if bound > 0.0 { rng.random_range(-bound..bound) } else { 0.0 }).collect()
+        };
+        var.set(&Tensor::from_vec(values, shape, var.device())?)?;
+    }
+    Ok(())
+}
+
+/// Trains `varmap`'s model on `train`, calling `validate` after every epoch; resumes from
+/// the newest checkpoint in `run_dir`. Returns the per-epoch `(loss, validation)` log.
+///
+/// # Errors
+/// I/O errors on the run directory, tensor errors, and the validation's own.
+pub fn train<V>(
+    cfg: &Config,
+    varmap: &mut VarMap,
+    train: &[Sample],
+    opts: &TrainOptions,
+    mut validate: V,
+) -> Result<Vec<(f64, f64)>>
+where
+    V: FnMut(&GeoEncoder, usize) -> Result<f64>,
+{
+    let device = Device::Cpu;
+    let io = |file: &Path, source| RankerError::Io { file: file.to_owned(), source };
+    std::fs::create_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
+    let model = GeoEncoder::new(cfg, VarBuilder::from_varmap(varmap, DType::F32, &device))?;
+    reseed(varmap, opts.seed)?;
+    let mut start = 0;
+    for epoch in (1..=opts.epochs).rev() {
+        let ckpt = opts.run_dir.join(format!("epoch_{epoch}.safetensors"));
+        if ckpt.is_file() {
+            varmap.load(&ckpt)?;
+            start = epoch;
+            eprintln!("resumed from {}", ckpt.display());
+            break;
+        }
+    }
+    let mut opt = AdamW::new(
+        varmap.all_vars(),
+        ParamsAdamW { lr: opts.learning_rate, weight_decay: 1e-4, ..Default::default() },
+    )?;
+    let log_path = opts.run_dir.join("log.jsonl");
+    let mut history = Vec::new();
+    let mut order: Vec<usize> = (0..train.len()).collect();
+    for epoch in (start + 1)..=opts.epochs {
+        let t0 = Instant::now();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed.wrapping_add(epoch as u64));
+        order.shuffle(&mut rng);
+        let progress = (epoch - 1) as f64 / opts.epochs.max(1) as f64;
+        opt.set_learning_rate(opts.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())));
+        let (mut sums, mut batches) = ([0.0f64; 4], 0);
+        for chunk in order.chunks(opts.batch_size) {
+            let samples: Vec<&Sample> = chunk.iter().map(|&i| &train[i]).collect();
+            let loss = batch_loss(&model, &samples, &device)?;
+            opt.backward_step(&loss.total)?;
+            let total: f32 = loss.total.to_scalar()?;
+            for (s, v) in sums.iter_mut().zip([total, loss.hypothesis, loss.text, loss.topology]) {
+                *s += f64::from(v);
+            }
+            batches += 1;
+        }
+        let mean = sums.map(|s| s / f64::from(batches.max(1)));
+        let ckpt = opts.run_dir.join(format!("epoch_{epoch}.safetensors"));
+        varmap.save(&ckpt)?;
+        let val = validate(&model, epoch)?;
+        let line = serde_json::json!({
+            "epoch": epoch, "loss": mean[0], "hypothesis": mean[1], "text": mean[2], "topology": mean[3],
+            "validation": val, "seconds": t0.elapsed().as_secs_f64(),
+        });
+        let mut log =
+            std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| io(&log_path, e))?;
+        writeln!(log, "{line}").map_err(|e| io(&log_path, e))?;
+        eprintln!("{line}");
+        history.push((mean[0], val));
+    }
+    Ok(history)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::{LandmarkInput, SceneInput, scene_features};
+    use groupjoin_geometry::math::Point2;
+    use groupjoin_geometry::{Person, Pose2};
+    use rand::RngExt;
+
+    fn sample(rng: &mut rand_chacha::ChaCha8Rng, cfg: &Config, people: usize, tokens: usize, topology: u32) -> Sample {
+        let persons: Vec<Person> = (0..people as u32)
+            .map(|i| {
+                let yaw = if i % 3 == 0 { None } else { Some(rng.random_range(-3.0..3.0)) };
+                Person::new(i, Point2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)), yaw)
+            })
+            .collect();
+        let label: Vec<f32> = (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let landmarks =
+            [LandmarkInput { label_embedding: label, outline: vec![Point2::new(1.0, 2.0), Point2::new(1.5, 2.5)] }];
+        let scene = SceneInput { robot: Pose2::new(0.5, -0.5, 0.3), people: &persons, landmarks: &landmarks };
+        let scene = scene_features(&scene, cfg.scale, cfg.text_dim).expect("valid scene");
+        let mut text = |len: usize| TextFeatures {
+            tokens: (0..len * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            len,
+            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+        };
+        let (text, mismatched) = (text(tokens), text(tokens + 2));
+        Sample {
+            scene,
+            text,
+            mismatched,
+            hypotheses: vec![vec![0, 1, 2], vec![0, 1], vec![1, 2, 3], vec![3, 4]],
+            f1: vec![1.0, 0.8, 0.667, 0.0],
+            topology,
+        }
+    }
+
+    #[test]
+    fn every_variable_gets_a_gradient() {
+        let cfg = Config { dim: 16, heads: 2, layers: 2, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        let varmap = VarMap::new();
+        let device = Device::Cpu;
+        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
+        reseed(&varmap, 3).expect("reseed");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let samples = [sample(&mut rng, &cfg, 6, 5, 0), sample(&mut rng, &cfg, 8, 7, 2)];
+        let refs: Vec<&Sample> = samples.iter().collect();
+        let loss = batch_loss(&model, &refs, &device).expect("loss");
+        assert!(loss.hypothesis > 0.0 && loss.text > 0.0 && loss.topology > 0.0, "{loss:?}");
+        let grads = loss.total.backward().expect("backward");
+        let data = varmap.data().lock().expect("lock");
+        assert!(data.len() > 40, "{} variables", data.len());
+        for (name, var) in data.iter() {
+            let g = grads.get(var.as_tensor()).unwrap_or_else(|| panic!("{name} has no gradient"));
+            let norm: f32 = g.sqr().and_then(|t| t.sum_all()).and_then(|t| t.to_scalar()).expect("norm");
+            assert!(norm > 0.0 && norm.is_finite(), "{name}: gradient norm {norm}");
+        }
+    }
+
+    #[test]
+    fn scores_do_not_depend_on_padding_or_batch_neighbours() {
+        let cfg = Config { dim: 16, heads: 2, layers: 1, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        let varmap = VarMap::new();
+        let device = Device::Cpu;
+        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let (small, big) = (sample(&mut rng, &cfg, 5, 4, 1), sample(&mut rng, &cfg, 11, 9, 1));
+        let ranker = crate::Ranker::from_model(model);
+        let alone = ranker.rank_features(&small.scene, &small.text, &small.hypotheses).expect("rank");
+        // The same scene padded next to a bigger one.
+        let model = ranker.model();
+        let batch =
+            scene_batch(&[&big.scene, &small.scene], &[&big.text, &small.text], cfg.text_dim, &device).expect("batch");
+        let (p, l) = (batch.people.dim(1).expect("dim"), batch.landmarks.dim(1).expect("dim"));
+        let enc = model.encode(&batch).expect("encode");
+        let membership: Vec<u32> =
+            small.hypotheses.iter().flat_map(|h| membership_row(&small.scene, h, p, l)).collect();
+        let r = small.hypotheses.len();
+        let rows = Tensor::from_vec(vec![1u32; r], r, &device).expect("rows");
+        let membership = Tensor::from_vec(membership, (r, p + l), &device).expect("membership");
+        let stats: Vec<f32> = small.hypotheses.iter().flat_map(|h| hypothesis_features(&small.scene, h)).collect();
+        let stats = Tensor::from_vec(stats, (r, HYPOTHESIS_FEATURES), &device).expect("stats");
+        let (scores, _) = model.score(&enc, &rows, &membership, &stats).expect("score");
+        let padded: Vec<f32> = scores.to_vec1().expect("scores");
+        for (a, b) in alone.scores.iter().zip(&padded) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+        assert!(ranker.rank_features(&small.scene, &small.text, &[]).is_err());
+        assert!(ranker.rank_features(&small.scene, &small.text, &[vec![99]]).is_err());
+    }
+}

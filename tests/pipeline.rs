@@ -1,0 +1,102 @@
+//! The facade: `Pipeline` on the sample scenes, shared across threads, the oracle-group
+//! entry point, and the errors a caller can cause.
+
+use std::sync::Arc;
+
+use groupjoin::geometry::math::Point2;
+use groupjoin::geometry::{BBox, Person, Pose2};
+use groupjoin::prelude::*;
+
+fn pipeline() -> Pipeline {
+    Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap()
+}
+
+fn load(name: &str) -> (Observation, String) {
+    Observation::load(format!("{}/examples/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+#[test]
+fn pipeline_is_shareable_and_deterministic_across_threads() {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<Pipeline>();
+    let p = Arc::new(pipeline());
+    let (obs, text) = load("two_groups");
+    let here = p.join_goal(&obs, &text).unwrap();
+    let there = {
+        let (p, obs, text) = (Arc::clone(&p), obs.clone(), text.clone());
+        std::thread::spawn(move || p.join_goal(&obs, &text).unwrap()).join().unwrap()
+    };
+    assert_eq!(here.group, there.group);
+    assert_eq!(here.modes, there.modes);
+    assert_eq!(here.samples, there.samples, "sampling is seeded");
+    assert_eq!(here.samples.len(), JoinOptions::default().samples);
+    assert_eq!(here.topology, Some(Topology::Conversation));
+    let mut group = here.group.clone();
+    group.sort_unstable();
+    assert_eq!(group, vec![4, 5, 6], "the instruction picks the conversation, not the nearer queue");
+}
+
+#[test]
+fn the_instruction_decides_which_group() {
+    let p = pipeline();
+    let (obs, _) = load("two_groups");
+    let queue = p.join_goal(&obs, "Join the queue at the ticket booth.").unwrap();
+    let mut group = queue.group.clone();
+    group.sort_unstable();
+    assert_eq!(group, vec![0, 1, 2, 3]);
+    assert_eq!(queue.topology, Some(Topology::Queue));
+}
+
+#[test]
+fn join_group_uses_the_given_members() {
+    let p = pipeline();
+    let (obs, text) = load("queue_coffee");
+    let goal = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions { modes: 3, samples: 0, seed: 0 }).unwrap();
+    assert_eq!(goal.group, vec![0, 1, 2, 3, 4]);
+    assert!(goal.hypotheses.is_empty() && goal.topology.is_none());
+    assert_eq!(goal.modes.len(), 3);
+    let best = goal.best().unwrap().pose;
+    // The tail of the queue is at x = 2.2: joining means standing behind it.
+    assert!(best.x < 2.2 && (best.y - 0.6).abs() < 0.6, "{best:?}");
+    let r = goal.to_result("queue_coffee");
+    assert_eq!(r.poses.len(), 3, "no samples: the modes are the poses");
+}
+
+#[test]
+fn rgbd_observations_are_placed_from_depth() {
+    let p = pipeline();
+    let (obs, text) = load("queue_coffee_rgbd");
+    assert!(obs.rgbd.is_some() && obs.people.iter().all(|d| matches!(d, Detection::Boxed { .. })));
+    let goal = p.join_goal(&obs, &text).unwrap();
+    assert!(goal.timing.project > 0.0);
+    let mut group = goal.group.clone();
+    group.sort_unstable();
+    assert_eq!(group, vec![0, 1, 2, 3]);
+}
+
+#[test]
+fn caller_errors_are_reported_not_panicked() {
+    let p = pipeline();
+    let (obs, text) = load("queue_coffee");
+    let err = |r: Result<JoinGoal, JoinError>| r.unwrap_err().to_string();
+    assert!(err(p.join_goal(&obs, "  ")).contains("empty"), "empty instruction");
+    let alone = Observation::top_down(Pose2::identity(), vec![Person::new(1, Point2::new(2.0, 0.0), None)]);
+    assert!(err(p.join_goal(&alone, &text)).contains("a group needs two"));
+    assert!(err(p.join_group(&obs, &text, &[42], &JoinOptions::default())).contains("42"));
+    let twice = Observation::top_down(
+        Pose2::identity(),
+        vec![Person::new(1, Point2::new(2.0, 0.0), None), Person::new(1, Point2::new(3.0, 0.0), None)],
+    );
+    assert!(err(p.join_goal(&twice, &text)).contains("appears twice"));
+    let nan = Observation::top_down(
+        Pose2::identity(),
+        vec![Person::new(1, Point2::new(f64::NAN, 0.0), None), Person::new(2, Point2::new(3.0, 0.0), None)],
+    );
+    assert!(err(p.join_goal(&nan, &text)).contains("non-finite"));
+    let mut boxed = obs.clone();
+    boxed.people.push(Detection::Boxed { id: 99, bbox: BBox::from_array([0.0, 0.0, 10.0, 10.0]), yaw: None });
+    assert!(err(p.join_goal(&boxed, &text)).contains("no RGB-D frame"));
+    assert!(err(p.join_goal(&obs.clone().with_robot_radius(-1.0), &text)).contains("radius"));
+    let missing = Pipeline::from_dir("/nonexistent").unwrap_err().to_string();
+    assert!(missing.contains("text encoder") && missing.contains("/nonexistent"), "{missing}");
+}
