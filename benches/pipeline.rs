@@ -23,13 +23,27 @@ fn bench(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("join_goal", n), &n, |b, _| {
             b.iter(|| pipeline.join_goal_with(black_box(&obs), &text, &opts).unwrap())
         });
-        group.bench_with_input(BenchmarkId::new("stage: hypotheses", n), &n, |b, _| {
-            b.iter(|| hypotheses(black_box(&people)).unwrap())
+        group.bench_with_input(BenchmarkId::new("stage: hypotheses (spectral + single-linkage)", n), &n, |b, _| {
+            b.iter(|| {
+                let spectral: Vec<Vec<u32>> = hypotheses(black_box(&people))
+                    .unwrap()
+                    .as_slice()
+                    .iter()
+                    .filter(|h| h.len() >= 2)
+                    .cloned()
+                    .collect();
+                groupjoin::partition::with_single_linkage(spectral, &people)
+            })
         });
         let labels: Vec<&str> = obs.landmarks.iter().map(|l| l.label.as_str()).collect();
         let mut texts = vec![text.as_str()];
         texts.extend(&labels);
-        group.bench_with_input(BenchmarkId::new("stage: text (instruction + labels)", n), &n, |b, _| {
+        // A robot's landmarks are static: the pipeline caches their label embeddings, so a
+        // query encodes only its instruction. The first query also encodes the labels.
+        group.bench_with_input(BenchmarkId::new("stage: text (instruction)", n), &n, |b, _| {
+            b.iter(|| pipeline.text_encoder().encode(black_box(&text)).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("stage: text (instruction + uncached labels)", n), &n, |b, _| {
             b.iter(|| pipeline.text_encoder().encode_batch(black_box(&texts)).unwrap())
         });
         let mut enc = pipeline.text_encoder().encode_batch(&texts).unwrap().into_iter();
@@ -40,8 +54,9 @@ fn bench(c: &mut Criterion) {
             .zip(enc)
             .map(|(l, e)| LandmarkInput { label_embedding: e.embedding, outline: l.outline.clone() })
             .collect();
-        let cands: Vec<Vec<u32>> =
+        let spectral: Vec<Vec<u32>> =
             hypotheses(&people).unwrap().as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
+        let cands = groupjoin::partition::with_single_linkage(spectral, &people);
         let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
         group.bench_with_input(
             BenchmarkId::new(format!("stage: ranking ({} candidates)", cands.len()), n),

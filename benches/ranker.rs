@@ -1,4 +1,4 @@
-//! Ranking every spectral candidate of a 20-person scene in one batched pass, and how the
+//! Ranking every candidate (spectral + single-linkage) of a 20-person scene in one batched pass, and how the
 //! time grows with the number of hypotheses (criterion). The instruction is encoded once
 //! outside the loop (it is shared with the goal decoder; `benches/text.rs` times it).
 //! Run with `RAYON_NUM_THREADS=2 cargo bench --bench ranker`.
@@ -26,8 +26,9 @@ fn bench(c: &mut Criterion) {
         .collect();
     let instruction = text.encode(&instruction).unwrap();
     let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
-    let cands: Vec<Vec<u32>> =
+    let spectral: Vec<Vec<u32>> =
         hypotheses(&people).unwrap().as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
+    let cands = groupjoin::partition::with_single_linkage(spectral, &people);
     let mut group = c.benchmark_group("ranker");
     group.bench_function(format!("rank all {} candidates, 20 people", cands.len()), |b| {
         b.iter(|| ranker.rank(black_box(&scene), &instruction, &cands).unwrap())

@@ -1,8 +1,11 @@
 //! groupjoin: language-guided robot group joining, after "Where Should I Join? Robot
 //! Group Joining via Language-Guided Goal Prediction" (2026).
 //!
-//! This facade re-exports the workspace's crates under short names and gathers their
-//! preludes. Each crate is usable on its own:
+//! [`Pipeline`] runs the whole method: [`Pipeline::from_dir`] loads the models once,
+//! [`Pipeline::join_goal`] grounds the group an instruction names in an [`Observation`]
+//! and predicts where to join it ([`JoinGoal`]); [`Pipeline::join_group`] skips grounding
+//! when the members are known. The facade also re-exports the workspace's crates under
+//! short names and gathers their preludes. Each crate is usable on its own:
 //!
 //! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
@@ -49,3 +52,8 @@ pub mod prelude {
     #[doc(no_inline)]
     pub use groupjoin_scene::prelude::*;
 }
+
+/// The README's library example runs as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -1,12 +1,15 @@
 //! The end-to-end pipeline of the paper (its section "Method"): people on the ground
-//! plane, candidate groups by spectral bisection, the GeoEncoder ranking against the
-//! instruction, and the goal decoder's energy-orientation map of joining poses.
+//! plane, candidate groups by spectral bisection (plus the single-linkage merges, our
+//! addition), the GeoEncoder ranking against the instruction, and the goal decoder's
+//! energy-orientation map of joining poses.
 //!
 //! [`Pipeline::from_dir`] loads the three models once; [`Pipeline::join_goal`] answers
 //! one [`Observation`] and instruction with a [`JoinGoal`]. A `Pipeline` is `Send + Sync`,
 //! so one instance can serve several threads.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use groupjoin_geometry::math::Point2;
@@ -344,6 +347,9 @@ pub struct Pipeline {
     ranker: Ranker,
     goal: GoalModel,
     hypotheses: ValidHypothesisParams,
+    /// Landmark label embeddings: landmarks are static, so after the first query only the
+    /// instruction needs the encoder (8 ms instead of 24 ms with four labels).
+    labels: Mutex<HashMap<String, Vec<f32>>>,
 }
 
 impl Pipeline {
@@ -364,12 +370,18 @@ impl Pipeline {
         let (m, d) = load("goal decoder", "goal");
         let goal =
             GoalModel::from_dir(&d).map_err(|e| JoinError::Load { model: m, dir: d.clone(), source: e.into() })?;
-        Ok(Self { text, ranker, goal, hypotheses: HypothesisParams::new().check()? })
+        Ok(Self { text, ranker, goal, hypotheses: HypothesisParams::new().check()?, labels: Mutex::default() })
     }
 
     /// From models loaded elsewhere (other directories, a freshly trained model).
     pub fn from_parts(text: TextEncoder, ranker: Ranker, goal: GoalModel) -> Self {
-        Self { text, ranker, goal, hypotheses: HypothesisParams::new().check().expect("the defaults are valid") }
+        Self {
+            text,
+            ranker,
+            goal,
+            hypotheses: HypothesisParams::new().check().expect("the defaults are valid"),
+            labels: Mutex::default(),
+        }
     }
 
     /// With other candidate-generation parameters.
@@ -407,27 +419,39 @@ impl Pipeline {
             return Err(JoinError::Observation(format!("{} people in view: a group needs two", people.len())));
         }
         let t = Instant::now();
-        let candidates: Vec<Vec<PersonId>> =
+        let spectral: Vec<Vec<PersonId>> =
             self.hypotheses.generate(&people)?.as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
+        // The single-linkage merges too: they hold the exact group in most of the scenes
+        // where no spectral cut isolates it (absent 15.8 % -> 1.3 % of held-out grounding
+        // scenes, `groupjoin eval grounding`).
+        let candidates = groupjoin_partition::with_single_linkage(spectral, &people);
         timing.hypotheses = ms(t);
         let t = Instant::now();
-        // One encoder pass for the instruction and every landmark label.
-        let mut texts: Vec<&str> = vec![text];
-        texts.extend(observation.landmarks.iter().map(|l| l.label.as_str()));
         if text.trim().is_empty() {
             return Err(groupjoin_text::TextError::Empty.into());
         }
         if let Some(l) = observation.landmarks.iter().position(|l| l.label.trim().is_empty()) {
             return Err(JoinError::Observation(format!("landmarks[{l}] has an empty label")));
         }
+        // One encoder pass for the instruction and every label not seen before.
+        let mut cache = self.labels.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut texts: Vec<&str> = vec![text];
+        for l in &observation.landmarks {
+            if !cache.contains_key(&l.label) && !texts[1..].contains(&l.label.as_str()) {
+                texts.push(&l.label);
+            }
+        }
         let mut encoded = self.text.encode_batch(&texts)?.into_iter();
         let instruction = encoded.next().expect("one output per input");
+        for (label, e) in texts[1..].iter().zip(encoded) {
+            cache.insert((*label).to_owned(), e.embedding);
+        }
         let landmarks: Vec<LandmarkInput> = observation
             .landmarks
             .iter()
-            .zip(encoded)
-            .map(|(l, e)| LandmarkInput { label_embedding: e.embedding, outline: l.outline.clone() })
+            .map(|l| LandmarkInput { label_embedding: cache[&l.label].clone(), outline: l.outline.clone() })
             .collect();
+        drop(cache);
         timing.text = ms(t);
         let t = Instant::now();
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };

@@ -163,12 +163,15 @@ struct Prepared {
     members: Vec<Vec<usize>>,
 }
 
-fn prepare(sim: &Simulated, labels: &mut Labels<'_>, cfg: &Config) -> anyhow::Result<Prepared> {
+fn prepare(sim: &Simulated, labels: &mut Labels<'_>, cfg: &Config, linkage: bool) -> anyhow::Result<Prepared> {
     let people = people_of(&sim.scene)?;
     let landmarks = labels.landmarks(&sim.scene)?;
     let input = SceneInput { robot: robot_of(&sim.scene), people: &people, landmarks: &landmarks };
     let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
-    let candidates = candidates(&people)?;
+    let mut candidates = candidates(&people)?;
+    if linkage {
+        candidates = groupjoin::partition::with_single_linkage(candidates, &people);
+    }
     let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
     Ok(Prepared { features, people, candidates, members })
 }
@@ -204,7 +207,7 @@ pub(crate) fn train_ranker(
     eprintln!("built {} samples ({rows} hypotheses) in {:.1} s", train.len(), t0.elapsed().as_secs_f64());
     let val = grounding_scenes(val_seed, val_count, "ground_val_")?;
     let val_texts = encode_all(&encoder, &val.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
-    let val_prep = val.iter().map(|s| prepare(s, &mut labels, &cfg)).collect::<anyhow::Result<Vec<_>>>()?;
+    let val_prep = val.iter().map(|s| prepare(s, &mut labels, &cfg, false)).collect::<anyhow::Result<Vec<_>>>()?;
     let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
     let opts = TrainOptions { epochs, batch_size: batch, learning_rate: lr, seed: train_seed, run_dir: run.to_owned() };
     let history = groupjoin::ranker::train::train(&cfg, &mut varmap, &train, &opts, |model, _| {
@@ -290,9 +293,23 @@ pub(crate) fn eval_grounding(
     let mut by_cue: HashMap<&'static str, GroundingTally> = HashMap::new();
     let mut free_by_cue: HashMap<&'static str, GroundingTally> = HashMap::new();
     let mut total_ms = 0.0;
+    // The main figures use the pipeline's candidates (spectral + single-linkage); the
+    // paper's spectral set alone is reported beside them.
+    let mut spectral_only = GroundingTally::default();
+    let (mut ceiling, mut spectral_ceiling) = (0.0, 0.0);
     for (i, s) in sims.iter().enumerate() {
         let truth = s.scene.truth.as_ref().expect("truth");
-        let prep = prepare(s, &mut labels, &cfg)?;
+        let prep = prepare(s, &mut labels, &cfg, true)?;
+        let spectral = prepare(s, &mut labels, &cfg, false)?;
+        let sr = ranker.rank_features(&spectral.features, &texts[i], &spectral.members)?;
+        spectral_only.add(
+            &spectral.candidates[sr.best],
+            &truth.group,
+            &spectral.candidates,
+            Some((sr.topology, truth.topology)),
+        );
+        ceiling += prep.candidates.iter().map(|h| f64::from(f1(h, &truth.group))).fold(0.0, f64::max);
+        spectral_ceiling += spectral.candidates.iter().map(|h| f64::from(f1(h, &truth.group))).fold(0.0, f64::max);
         let t0 = std::time::Instant::now();
         let ranking = ranker.rank_features(&prep.features, &texts[i], &prep.members)?;
         total_ms += t0.elapsed().as_secs_f64() * 1e3;
@@ -319,17 +336,26 @@ pub(crate) fn eval_grounding(
         templ_same.add(picked, &truth.group, &prep.candidates, topo);
     }
     let header = "| method | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|";
-    println!("Grounding on {count} held-out simulated scenes (seed {seed}), spectral candidates:\n");
+    println!(
+        "Grounding on {count} held-out simulated scenes (seed {seed}), the pipeline's candidates (spectral + single-linkage):\n"
+    );
     println!("{header}");
     println!("{}", row("GeoEncoder ranker", &model));
     println!("{}", row("nearest group matching the topology word", &near));
     println!("{}", row("largest hypothesis", &big));
     println!("| paper (SigLIP2 + GeoEncoder, real images) | - | - | - | 0.8125 | - | - |");
+    println!("{}", row("GeoEncoder ranker, the paper's spectral candidates only", &spectral_only));
     println!(
-        "\ntrue group absent from the candidates: {:.1} % of scenes ({} of {}); ranking {:.2} ms per scene mean",
+        "\ntrue group absent from the candidates: {:.1} % of scenes ({} of {}); from the spectral candidates alone: {:.1} %",
         100.0 * model.absent_rate(),
         model.absent,
         model.scenes,
+        100.0 * spectral_only.absent_rate(),
+    );
+    println!(
+        "best candidate F1 (a perfect ranker): {:.3}, spectral alone {:.3}; ranking {:.2} ms per scene mean",
+        ceiling / count.max(1) as f64,
+        spectral_ceiling / count.max(1) as f64,
         total_ms / count.max(1) as f64
     );
     println!("\nBy the cue the templated instruction uses:\n\n{header}");

@@ -61,12 +61,13 @@ enum Command {
         #[arg(long, default_value = "sim_")]
         prefix: String,
     },
-    /// Answer scenes with joining poses, one groupjoin.result/1 JSON line per scene, in
-    /// order. A scene that fails is reported on standard error; the others still run and
+    /// Ground the group each scene's instruction names and answer with joining poses, one
+    /// groupjoin.result/1 JSON line per scene, in order (models loaded once). A scene that fails is reported on standard error; the others still run and
     /// the exit status is non-zero at the end.
     Join {
-        /// The joining-pose predictor: model (the trained goal decoder), handcrafted or
-        /// regression (the paper's oracle-group baselines).
+        /// The joining-pose predictor: model (the trained pipeline: spectral and
+        /// single-linkage candidates, the GeoEncoder ranker, the goal decoder), handcrafted
+        /// or regression (the paper's oracle-group baselines, which need --oracle-group).
         #[arg(long, default_value = "model")]
         method: String,
         /// Use the scene's truth.group as the group instead of grounding it.
@@ -407,6 +408,7 @@ fn run(command: Command) -> anyhow::Result<ExitCode> {
                     .collect::<Result<_, _>>()?;
                 let report = score_results(&scenes, samples, &parsed)?;
                 print!("{}", markdown(&path.display().to_string(), &report.rows));
+                results_summary(&scenes, &parsed);
             }
             for name in &method {
                 if name == "model" {
@@ -616,6 +618,32 @@ fn train_goal(
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Grounding figures and latency of a results file, on standard error (the table on
+/// standard output stays one table).
+fn results_summary(scenes: &[Scene], results: &[JoinResult]) {
+    let by_name: std::collections::HashMap<&str, &JoinResult> = results.iter().map(|r| (r.scene.as_str(), r)).collect();
+    let mut tally = groupjoin::eval::grounding::GroundingTally::default();
+    let mut totals = Vec::new();
+    for s in scenes {
+        let (Some(truth), Some(r)) = (&s.truth, by_name.get(s.name.as_str())) else { continue };
+        let candidates: Vec<Vec<u32>> = r.hypotheses.iter().map(|h| h.members.clone()).collect();
+        tally.add(&r.group, &truth.group, &candidates, r.topology.map(|t| (t, truth.topology)));
+        totals.push(r.timing_ms.total);
+    }
+    let (p, rc, f) = tally.prf();
+    eprintln!(
+        "grounding over {} scenes: precision {p:.3}, recall {rc:.3}, F1 {f:.3}, exact {:.1} %, topology {}",
+        tally.scenes,
+        100.0 * tally.exact_rate(),
+        tally.topology_accuracy().map_or("-".to_owned(), |a| format!("{:.1} %", 100.0 * a))
+    );
+    totals.sort_by(f64::total_cmp);
+    if let Some(median) = totals.get(totals.len() / 2) {
+        let mean = totals.iter().sum::<f64>() / totals.len() as f64;
+        eprintln!("timing_ms.total: mean {mean:.1} ms, median {median:.1} ms over {} results", totals.len());
+    }
 }
 
 fn baseline(name: &str, regression: &Path) -> anyhow::Result<Baseline> {

@@ -106,6 +106,8 @@ fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
             .arg(root.join("weights/goal"))
             .arg("--text")
             .arg(root.join("weights/text-encoder"))
+            .arg("--ranker")
+            .arg(root.join("weights/ranker"))
             .args(extra)
             .arg(sample())
             .output()

@@ -42,52 +42,9 @@ pub struct RecallRow {
 }
 
 /// Candidate groups from connected components over a distance-threshold sweep, capped at
-/// `budget` (see the module docs).
+/// `budget` (see the module docs); [`groupjoin_partition::single_linkage`].
 pub fn connected_component_hypotheses(people: &[Person], budget: usize) -> Vec<Vec<PersonId>> {
-    let n = people.len();
-    let mut pairs: Vec<(f64, usize, usize)> = (0..n)
-        .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))
-        .map(|(i, j)| ((people[i].position - people[j].position).norm(), i, j))
-        .collect();
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(parent: &mut [usize], mut i: usize) -> usize {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    }
-    let mut out: Vec<Vec<PersonId>> = Vec::new();
-    let mut k = 0;
-    while k < pairs.len() && out.len() < budget {
-        // Merge every pair at this exact distance, then read off the changed components.
-        let t = pairs[k].0;
-        let mut touched = Vec::new();
-        while k < pairs.len() && pairs[k].0 == t {
-            let (a, b) = (root(&mut parent, pairs[k].1), root(&mut parent, pairs[k].2));
-            if a != b {
-                parent[a] = b;
-                touched.push(b);
-            }
-            k += 1;
-        }
-        let mut roots: Vec<usize> = touched.into_iter().map(|r| root(&mut parent, r)).collect();
-        roots.sort_unstable();
-        roots.dedup();
-        for r in roots {
-            if out.len() >= budget {
-                break;
-            }
-            let mut members: Vec<PersonId> =
-                (0..n).filter(|&i| root(&mut parent, i) == r).map(|i| people[i].id).collect();
-            members.sort_unstable();
-            if !out.contains(&members) {
-                out.push(members);
-            }
-        }
-    }
-    out
+    groupjoin_partition::single_linkage(people, budget)
 }
 
 struct Acc {

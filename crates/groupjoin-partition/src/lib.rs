@@ -7,7 +7,9 @@
 //! - [`HypothesisParams`]: the parameters (builder, checked into
 //!   [`ValidHypothesisParams`]);
 //! - [`ValidHypothesisParams::generate`]: people in, [`HypothesisSet`] out;
-//! - [`hypotheses`]: the same with the defaults.
+//! - [`hypotheses`]: the same with the defaults;
+//! - [`single_linkage`], [`with_single_linkage`]: the merges of the single-linkage
+//!   dendrogram, which the end-to-end pipeline ranks together with the spectral set.
 //!
 //! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
 //! coincident people) are documented in [`spectral`].
@@ -35,10 +37,12 @@
 //! steer the proposals; that is the ranker's job.
 
 mod error;
+pub mod linkage;
 mod params;
 pub mod spectral;
 
 pub use error::{PartitionError, Result};
+pub use linkage::{single_linkage, with_single_linkage};
 pub use params::{Affinity, HypothesisParams, ValidHypothesisParams};
 pub use spectral::{Hypothesis, HypothesisSet};
 

@@ -18,7 +18,8 @@
 //!   input: top-down scenes pass `None` and get a learned embedding in its place, and
 //!   the SigLIP2 image tower will pass its own;
 //! - the fused embedding's **cosine with the projected text embedding** is the score, and
-//!   a **topology head** reads the fused embedding and the text.
+//!   a **topology head** reads the fused embedding, the text and the members' pool (the
+//!   shape alone must decide when the instruction names no topology).
 //!
 //! Only differentiable ops are used: layer norm is written out and the attention softmax
 //! is `candle_nn::ops::softmax` (candle 0.11's fused layer norm and `softmax_last_dim`
@@ -304,7 +305,7 @@ impl GeoEncoder {
             image: vb.get_with_hints(e, "image.topdown", Init::Randn { mean: 0.0, stdev: 1.0 })?,
             fused_out: linear(e, e, vb.pp("fused"))?,
             text_out: linear(t, e, vb.pp("text.embedding"))?,
-            topology_hidden: linear(2 * e, d, vb.pp("topology.hidden"))?,
+            topology_hidden: linear(2 * e + d, d, vb.pp("topology.hidden"))?,
             topology_out: linear(d, 3, vb.pp("topology.out"))?,
             cfg: cfg.clone(),
         })
@@ -375,9 +376,9 @@ impl GeoEncoder {
         let fused = self.fused_out.forward(&((image * (dg + 1.0)?)? + beta)?)?;
         let text_vec = enc.text_vec.index_select(rows, 0)?;
         let scores = (normalize(&fused)? * &text_vec)?.sum(1)?;
-        let topology = self
-            .topology_out
-            .forward(&self.topology_hidden.forward(&Tensor::cat(&[&normalize(&fused)?, &text_vec], 1)?)?.gelu_erf()?)?;
+        let topology = self.topology_out.forward(
+            &self.topology_hidden.forward(&Tensor::cat(&[&normalize(&fused)?, &text_vec, &members], 1)?)?.gelu_erf()?,
+        )?;
         debug_assert_eq!(scores.dim(0)?, r);
         Ok((scores, topology))
     }

@@ -24,6 +24,11 @@ pub const TEXT_MARGIN: f64 = 0.2;
 pub const MIN_GAP: f32 = 0.05;
 /// Weight of the topology cross-entropy.
 pub const TOPOLOGY_WEIGHT: f64 = 0.5;
+/// Weight of the listwise term (cross-entropy of the true group among a scene's
+/// hypotheses, scores over [`LISTWISE_TEMPERATURE`]).
+pub const LISTWISE_WEIGHT: f64 = 1.0;
+/// Temperature of the listwise term.
+pub const LISTWISE_TEMPERATURE: f64 = 0.1;
 
 /// One training scene.
 #[derive(Debug, Clone)]
@@ -68,11 +73,16 @@ pub struct Loss {
     pub text: f32,
     /// Topology cross-entropy.
     pub topology: f32,
+    /// Listwise cross-entropy of the true group.
+    pub listwise: f32,
 }
 
 /// The loss of a mini-batch: every scene is encoded with its instruction and with the
 /// mismatched one; all its hypotheses are scored with the first, the true group with the
-/// second.
+/// second. Besides the paper's pairwise terms, a listwise cross-entropy asks for the true
+/// group to be the best of its scene outright: the pairwise margins of near misses
+/// (one person too many in a group of eight: F1 gap 0.06, margin 0.018) are too small to
+/// make the exact group win.
 ///
 /// # Errors
 /// [`RankerError::Input`] for an empty batch or a sample without hypotheses.
@@ -89,6 +99,7 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
     let (mut rows, mut membership, mut stats) = (Vec::new(), Vec::new(), Vec::new());
     let (mut better, mut worse, mut margins) = (Vec::new(), Vec::new(), Vec::new());
     let (mut truth_rows, mut mismatched_rows, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+    let mut spans = Vec::new();
     for (i, s) in samples.iter().enumerate() {
         let offset = rows.len() as u32;
         for h in &s.hypotheses {
@@ -106,6 +117,7 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
             }
         }
         truth_rows.push(offset);
+        spans.push((offset as usize, s.hypotheses.len()));
         mismatched_rows.push(rows.len() as u32);
         rows.push(2 * i as u32 + 1);
         membership.extend(membership_row(&s.scene, &s.hypotheses[0], p, l));
@@ -134,8 +146,22 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
         TEXT_MARGIN,
     )?;
     let topo = candle_nn::loss::cross_entropy(&topology.index_select(&truth_rows, 0)?, &ids(labels)?)?;
-    let total = ((&hypothesis + &text)? + (&topo * TOPOLOGY_WEIGHT)?)?;
-    Ok(Loss { hypothesis: hypothesis.to_scalar()?, text: text.to_scalar()?, topology: topo.to_scalar()?, total })
+    let mut listwise = Vec::with_capacity(spans.len());
+    for &(start, len) in &spans {
+        let logits = (scores.narrow(0, start, len)? / LISTWISE_TEMPERATURE)?;
+        let max = logits.max(0)?.detach();
+        let lse = (logits.broadcast_sub(&max)?.exp()?.sum(0)?.log()? + &max)?;
+        listwise.push((lse - logits.get(0)?)?);
+    }
+    let listwise = Tensor::stack(&listwise, 0)?.mean(0)?;
+    let total = (((&hypothesis + &text)? + (&topo * TOPOLOGY_WEIGHT)?)? + (&listwise * LISTWISE_WEIGHT)?)?;
+    Ok(Loss {
+        hypothesis: hypothesis.to_scalar()?,
+        text: text.to_scalar()?,
+        topology: topo.to_scalar()?,
+        listwise: listwise.to_scalar()?,
+        total,
+    })
 }
 
 /// Re-draws every variable of a freshly built model from a seeded RNG (candle's CPU
@@ -210,13 +236,13 @@ where
         order.shuffle(&mut rng);
         let progress = (epoch - 1) as f64 / opts.epochs.max(1) as f64;
         opt.set_learning_rate(opts.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())));
-        let (mut sums, mut batches) = ([0.0f64; 4], 0);
+        let (mut sums, mut batches) = ([0.0f64; 5], 0);
         for chunk in order.chunks(opts.batch_size) {
             let samples: Vec<&Sample> = chunk.iter().map(|&i| &train[i]).collect();
             let loss = batch_loss(&model, &samples, &device)?;
             opt.backward_step(&loss.total)?;
             let total: f32 = loss.total.to_scalar()?;
-            for (s, v) in sums.iter_mut().zip([total, loss.hypothesis, loss.text, loss.topology]) {
+            for (s, v) in sums.iter_mut().zip([total, loss.hypothesis, loss.text, loss.topology, loss.listwise]) {
                 *s += f64::from(v);
             }
             batches += 1;
@@ -227,6 +253,7 @@ where
         let val = validate(&model, epoch)?;
         let line = serde_json::json!({
             "epoch": epoch, "loss": mean[0], "hypothesis": mean[1], "text": mean[2], "topology": mean[3],
+            "listwise": mean[4],
             "validation": val, "seconds": t0.elapsed().as_secs_f64(),
         });
         let mut log =
@@ -285,7 +312,7 @@ mod tests {
         let samples = [sample(&mut rng, &cfg, 6, 5, 0), sample(&mut rng, &cfg, 8, 7, 2)];
         let refs: Vec<&Sample> = samples.iter().collect();
         let loss = batch_loss(&model, &refs, &device).expect("loss");
-        assert!(loss.hypothesis > 0.0 && loss.text > 0.0 && loss.topology > 0.0, "{loss:?}");
+        assert!(loss.hypothesis > 0.0 && loss.text > 0.0 && loss.topology > 0.0 && loss.listwise > 0.0, "{loss:?}");
         let grads = loss.total.backward().expect("backward");
         let data = varmap.data().lock().expect("lock");
         assert!(data.len() > 40, "{} variables", data.len());

@@ -1,0 +1,32 @@
+//! The shipped ranker (`weights/ranker/`) loads and reproduces the figures its
+//! `PROVENANCE.md` records on a fixed set: the first 200 held-out grounding scenes
+//! (seed 13), grounded end to end through `Pipeline::join_goal`.
+
+use groupjoin::eval::grounding::GroundingTally;
+use groupjoin::scene::LoadedScene;
+use groupjoin::sim::{SimParams, detailed_at};
+use groupjoin::{Observation, Pipeline};
+
+/// Recorded in `weights/ranker/PROVENANCE.md`.
+const F1: f64 = 0.9744;
+const TOPOLOGY: f64 = 0.9900;
+
+#[test]
+fn shipped_ranker_reproduces_its_recorded_figures() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let params = SimParams::grounding();
+    let mut tally = GroundingTally::default();
+    for i in 0..200 {
+        let sim = detailed_at(13, i, "ground_test_", &params).unwrap();
+        let truth = sim.scene.truth.clone().unwrap();
+        let loaded = LoadedScene::from_scene("memory.json", sim.scene).unwrap();
+        let goal = pipeline.join_goal(&Observation::from_scene(&loaded), &loaded.scene.instruction).unwrap();
+        let candidates: Vec<Vec<u32>> = goal.hypotheses.iter().map(|h| h.members.clone()).collect();
+        tally.add(&goal.group, &truth.group, &candidates, goal.topology.map(|t| (t, truth.topology)));
+    }
+    let f1 = tally.prf().2;
+    let topology = tally.topology_accuracy().unwrap();
+    eprintln!("F1 {f1:.4}, topology {topology:.4}");
+    assert!((f1 - F1).abs() < 0.005, "F1 {f1:.4}, recorded {F1}");
+    assert!((topology - TOPOLOGY).abs() < 0.005, "topology {topology:.4}, recorded {TOPOLOGY}");
+}
