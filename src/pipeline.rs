@@ -434,15 +434,21 @@ impl Pipeline {
             return Err(JoinError::Observation(format!("landmarks[{l}] has an empty label")));
         }
         // One encoder pass for the instruction and every label not seen before.
-        let mut cache = self.labels.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        // The lock is not held while encoding, so that threads sharing the pipeline only
+        // wait on each other for the look-ups.
+        let lock = || self.labels.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let mut texts: Vec<&str> = vec![text];
-        for l in &observation.landmarks {
-            if !cache.contains_key(&l.label) && !texts[1..].contains(&l.label.as_str()) {
-                texts.push(&l.label);
+        {
+            let cache = lock();
+            for l in &observation.landmarks {
+                if !cache.contains_key(&l.label) && !texts[1..].contains(&l.label.as_str()) {
+                    texts.push(&l.label);
+                }
             }
         }
         let mut encoded = self.text.encode_batch(&texts)?.into_iter();
         let instruction = encoded.next().expect("one output per input");
+        let mut cache = lock();
         for (label, e) in texts[1..].iter().zip(encoded) {
             cache.insert((*label).to_owned(), e.embedding);
         }
