@@ -4,7 +4,7 @@
 mod common;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use groupjoin::partition::hypotheses;
+use groupjoin::partition::{HypothesisParams, spectral_and_linkage};
 use groupjoin::ranker::{LandmarkInput, SceneInput};
 use groupjoin::{JoinOptions, Pipeline};
 use std::hint::black_box;
@@ -14,6 +14,7 @@ fn bench(c: &mut Criterion) {
     let pipeline = Pipeline::from_dir(&dir).unwrap();
     let ranker = groupjoin::ranker::Ranker::from_dir(dir.join("ranker")).unwrap();
     let opts = JoinOptions::default();
+    let params = HypothesisParams::new().check().unwrap();
     let mut group = c.benchmark_group("pipeline");
     group.sample_size(30);
     group.bench_function("load all models", |b| b.iter(|| Pipeline::from_dir(&dir).unwrap()));
@@ -24,16 +25,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| pipeline.join_goal_with(black_box(&obs), &text, &opts).unwrap())
         });
         group.bench_with_input(BenchmarkId::new("stage: hypotheses (spectral + single-linkage)", n), &n, |b, _| {
-            b.iter(|| {
-                let spectral: Vec<Vec<u32>> = hypotheses(black_box(&people))
-                    .unwrap()
-                    .as_slice()
-                    .iter()
-                    .filter(|h| h.len() >= 2)
-                    .cloned()
-                    .collect();
-                groupjoin::partition::with_single_linkage(spectral, &people)
-            })
+            b.iter(|| spectral_and_linkage(&params, black_box(&people)).unwrap())
         });
         let labels: Vec<&str> = obs.landmarks.iter().map(|l| l.label.as_str()).collect();
         let mut texts = vec![text.as_str()];
@@ -54,9 +46,7 @@ fn bench(c: &mut Criterion) {
             .zip(enc)
             .map(|(l, e)| LandmarkInput { label_embedding: e.embedding, outline: l.outline.clone() })
             .collect();
-        let spectral: Vec<Vec<u32>> =
-            hypotheses(&people).unwrap().as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
-        let cands = groupjoin::partition::with_single_linkage(spectral, &people);
+        let cands = spectral_and_linkage(&params, &people).unwrap();
         let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
         group.bench_with_input(
             BenchmarkId::new(format!("stage: ranking ({} candidates)", cands.len()), n),

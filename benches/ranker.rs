@@ -6,7 +6,7 @@
 mod common;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use groupjoin::partition::hypotheses;
+use groupjoin::partition::{HypothesisParams, spectral_and_linkage};
 use groupjoin::ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin::text::TextEncoder;
 use rand::SeedableRng;
@@ -26,9 +26,7 @@ fn bench(c: &mut Criterion) {
         .collect();
     let instruction = text.encode(&instruction).unwrap();
     let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
-    let spectral: Vec<Vec<u32>> =
-        hypotheses(&people).unwrap().as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
-    let cands = groupjoin::partition::with_single_linkage(spectral, &people);
+    let cands = spectral_and_linkage(&HypothesisParams::new().check().unwrap(), &people).unwrap();
     let mut group = c.benchmark_group("ranker");
     group.bench_function(format!("rank all {} candidates, 20 people", cands.len()), |b| {
         b.iter(|| ranker.rank(black_box(&scene), &instruction, &cands).unwrap())

@@ -419,12 +419,10 @@ impl Pipeline {
             return Err(JoinError::Observation(format!("{} people in view: a group needs two", people.len())));
         }
         let t = Instant::now();
-        let spectral: Vec<Vec<PersonId>> =
-            self.hypotheses.generate(&people)?.as_slice().iter().filter(|h| h.len() >= 2).cloned().collect();
         // The single-linkage merges too: they hold the exact group in most of the scenes
         // where no spectral cut isolates it (absent 15.8 % -> 1.3 % of held-out grounding
         // scenes, `groupjoin eval grounding`).
-        let candidates = groupjoin_partition::with_single_linkage(spectral, &people);
+        let candidates = groupjoin_partition::spectral_and_linkage(&self.hypotheses, &people)?;
         timing.hypotheses = ms(t);
         let t = Instant::now();
         if text.trim().is_empty() {

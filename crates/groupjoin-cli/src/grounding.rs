@@ -63,9 +63,9 @@ fn robot_of(scene: &Scene) -> Pose2 {
     Pose2::new(scene.robot.x, scene.robot.y, scene.robot.yaw)
 }
 
-/// The spectral candidates of two or more people.
+/// The spectral candidates (the generator only yields groups of two or more).
 pub(crate) fn candidates(people: &[Person]) -> anyhow::Result<Vec<Vec<u32>>> {
-    Ok(hypotheses(people)?.as_slice().iter().filter(|h| h.len() >= 2).cloned().collect())
+    Ok(hypotheses(people)?.as_slice().to_vec())
 }
 
 fn encode_all(encoder: &TextEncoder, texts: &[String]) -> anyhow::Result<Vec<TextFeatures>> {
@@ -163,17 +163,27 @@ struct Prepared {
     members: Vec<Vec<usize>>,
 }
 
-fn prepare(sim: &Simulated, labels: &mut Labels<'_>, cfg: &Config, linkage: bool) -> anyhow::Result<Prepared> {
+fn prepare(sim: &Simulated, labels: &mut Labels<'_>, cfg: &Config) -> anyhow::Result<Prepared> {
     let people = people_of(&sim.scene)?;
     let landmarks = labels.landmarks(&sim.scene)?;
     let input = SceneInput { robot: robot_of(&sim.scene), people: &people, landmarks: &landmarks };
     let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
-    let mut candidates = candidates(&people)?;
-    if linkage {
-        candidates = groupjoin::partition::with_single_linkage(candidates, &people);
+    let candidates = candidates(&people)?;
+    Prepared::new(features, people, candidates)
+}
+
+impl Prepared {
+    fn new(features: SceneFeatures, people: Vec<Person>, candidates: Vec<Vec<u32>>) -> anyhow::Result<Self> {
+        let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { features, people, candidates, members })
     }
-    let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
-    Ok(Prepared { features, people, candidates, members })
+
+    /// The same scene with the single-linkage merges added to the candidates, as the
+    /// pipeline ranks them.
+    fn linked(&self) -> anyhow::Result<Self> {
+        let candidates = groupjoin::partition::with_single_linkage(self.candidates.clone(), &self.people);
+        Self::new(self.features.clone(), self.people.clone(), candidates)
+    }
 }
 
 #[allow(clippy::too_many_arguments, reason = "one flag each, straight from the command line")]
@@ -207,7 +217,7 @@ pub(crate) fn train_ranker(
     eprintln!("built {} samples ({rows} hypotheses) in {:.1} s", train.len(), t0.elapsed().as_secs_f64());
     let val = grounding_scenes(val_seed, val_count, "ground_val_")?;
     let val_texts = encode_all(&encoder, &val.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
-    let val_prep = val.iter().map(|s| prepare(s, &mut labels, &cfg, false)).collect::<anyhow::Result<Vec<_>>>()?;
+    let val_prep = val.iter().map(|s| prepare(s, &mut labels, &cfg)).collect::<anyhow::Result<Vec<_>>>()?;
     let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
     let opts = TrainOptions { epochs, batch_size: batch, learning_rate: lr, seed: train_seed, run_dir: run.to_owned() };
     let history = groupjoin::ranker::train::train(&cfg, &mut varmap, &train, &opts, |model, _| {
@@ -299,8 +309,8 @@ pub(crate) fn eval_grounding(
     let (mut ceiling, mut spectral_ceiling) = (0.0, 0.0);
     for (i, s) in sims.iter().enumerate() {
         let truth = s.scene.truth.as_ref().expect("truth");
-        let prep = prepare(s, &mut labels, &cfg, true)?;
-        let spectral = prepare(s, &mut labels, &cfg, false)?;
+        let spectral = prepare(s, &mut labels, &cfg)?;
+        let prep = spectral.linked()?;
         let sr = ranker.rank_features(&spectral.features, &texts[i], &spectral.members)?;
         spectral_only.add(
             &spectral.candidates[sr.best],

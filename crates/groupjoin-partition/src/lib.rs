@@ -8,7 +8,7 @@
 //!   [`ValidHypothesisParams`]);
 //! - [`ValidHypothesisParams::generate`]: people in, [`HypothesisSet`] out;
 //! - [`hypotheses`]: the same with the defaults;
-//! - [`single_linkage`], [`with_single_linkage`]: the merges of the single-linkage
+//! - [`single_linkage`], [`with_single_linkage`], [`spectral_and_linkage`]: the merges of the single-linkage
 //!   dendrogram, which the end-to-end pipeline ranks together with the spectral set.
 //!
 //! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
@@ -42,7 +42,7 @@ mod params;
 pub mod spectral;
 
 pub use error::{PartitionError, Result};
-pub use linkage::{single_linkage, with_single_linkage};
+pub use linkage::{single_linkage, spectral_and_linkage, with_single_linkage};
 pub use params::{Affinity, HypothesisParams, ValidHypothesisParams};
 pub use spectral::{Hypothesis, HypothesisSet};
 

@@ -6,6 +6,8 @@
 
 use groupjoin_geometry::{Person, PersonId};
 
+use crate::{Result, ValidHypothesisParams};
+
 /// Every single-linkage merge (members sorted, in merge order), at most `budget` of them.
 pub fn single_linkage(people: &[Person], budget: usize) -> Vec<Vec<PersonId>> {
     let n = people.len();
@@ -63,12 +65,22 @@ pub fn with_single_linkage(mut spectral: Vec<Vec<PersonId>>, people: &[Person]) 
         x
     };
     let have: Vec<Vec<PersonId>> = spectral.iter().map(|h| sorted(h)).collect();
+    // Every merge joins two components, so none is a singleton.
     for h in single_linkage(people, people.len()) {
-        if h.len() >= 2 && !have.contains(&h) {
+        if !have.contains(&h) {
             spectral.push(h);
         }
     }
     spectral
+}
+
+/// The spectral hypotheses of `params` followed by the new single-linkage merges: the
+/// candidates the end-to-end pipeline ranks.
+///
+/// # Errors
+/// As [`ValidHypothesisParams::generate`].
+pub fn spectral_and_linkage(params: &ValidHypothesisParams, people: &[Person]) -> Result<Vec<Vec<PersonId>>> {
+    Ok(with_single_linkage(params.generate(people)?.as_slice().to_vec(), people))
 }
 
 #[cfg(test)]
