@@ -50,7 +50,14 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let file = dir.join(format!("{}.png", scene.name));
     let poses: Vec<Pose2> = goal.modes.iter().take(3).map(|p| p.pose).collect();
-    groupjoin::eval::picture::energy_map(&scene, &goal.group, &goal.map, &poses, &file)?;
+    let map = &goal.map;
+    let layer = groupjoin_eval::picture::EnergyLayer {
+        frame: *map.frame(),
+        energy: map.energies(),
+        heading: &|i| map.heading(i),
+        free: &|i| map.is_free(i),
+    };
+    groupjoin_eval::picture::energy_map(&scene, &goal.group, &layer, &poses, &file)?;
     println!("energy map: {}", file.display());
     Ok(())
 }

@@ -12,8 +12,11 @@
 //! - [`goal`]: the goal decoder (energy-orientation map of joining poses);
 //! - [`partition`]: candidate groups by recursive spectral bisection;
 //! - [`ranker`]: the GeoEncoder that ranks candidate groups against the instruction;
-//! - [`eval`]: the metrics of `metrics.md` and the F-formation datasets;
-//! - [`sim`]: simulated queues, conversations and audiences with instructions;
+//! - [`social`]: the social rules: topologies, pose validity, group geometry, the
+//!   handcrafted joiner;
+//! - `eval` (feature `eval`): the metrics of `metrics.md` and the F-formation datasets;
+//! - `sim` (feature `sim`): simulated queues, conversations and audiences with
+//!   instructions;
 //! - [`text`]: sentence embeddings of instructions (frozen all-MiniLM-L6-v2).
 //!
 //! ```
@@ -25,32 +28,42 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod answer;
+mod error;
+mod observation;
 mod pipeline;
 
-pub use pipeline::{
-    Detection, JoinError, JoinGoal, JoinOptions, Landmark, Observation, Pipeline, Result, Rgbd, StageTimes,
-    default_weights_dir, join_goal,
-};
+pub use answer::{JoinGoal, JoinOptions, StageTimes};
+pub use error::{JoinError, ObservationProblem, Result};
+pub use observation::{Detection, Landmark, MAX_NEIGHBOUR_SPACING, Observation, Rgbd};
+pub use pipeline::{Pipeline, default_weights_dir, join_goal};
 
+#[cfg(feature = "eval")]
 pub use groupjoin_eval as eval;
 pub use groupjoin_geometry as geometry;
 pub use groupjoin_goal as goal;
 pub use groupjoin_partition as partition;
 pub use groupjoin_ranker as ranker;
 pub use groupjoin_scene as scene;
+#[cfg(feature = "sim")]
 pub use groupjoin_sim as sim;
+pub use groupjoin_social as social;
 pub use groupjoin_text as text;
 
 /// The types most users need, from every crate.
 pub mod prelude {
     #[doc(no_inline)]
-    pub use crate::{Detection, JoinError, JoinGoal, JoinOptions, Observation, Pipeline, join_goal};
+    pub use crate::{
+        Detection, JoinError, JoinGoal, JoinOptions, Observation, ObservationProblem, Pipeline, join_goal,
+    };
     #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;
     #[doc(no_inline)]
     pub use groupjoin_partition::prelude::*;
     #[doc(no_inline)]
     pub use groupjoin_scene::prelude::*;
+    #[doc(no_inline)]
+    pub use groupjoin_social::{Group, JoinContext, Judge, Topology};
 }
 
 /// The README's library example runs as a doctest.

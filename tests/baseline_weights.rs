@@ -4,9 +4,10 @@
 
 use std::path::Path;
 
-use groupjoin::eval::baselines::Regression;
-use groupjoin::eval::poses::{Baseline, score_baseline};
-use groupjoin::sim::{SimParams, scene_at};
+use groupjoin::goal::regression::Regression;
+use groupjoin_data::oracle::Baseline;
+use groupjoin_eval::poses::score;
+use groupjoin_sim::{SimParams, scene_at};
 
 /// Pose validity on the fixed set, percent, as recorded in weights/regression/PROVENANCE.md.
 const REGRESSION_POSE_200: f64 = 29.5;
@@ -18,7 +19,7 @@ fn shipped_regression_reproduces_its_recorded_figures() {
     let model = Regression::load(&weights).expect("the shipped weights load");
     assert_eq!(model.models.iter().map(|(n, _)| *n).collect::<Vec<_>>(), (2..=12).collect::<Vec<_>>());
     let scenes: Vec<_> = (0..200).map(|i| scene_at(2, i, "sim_", &SimParams::default()).unwrap()).collect();
-    let pose = |b: &Baseline| score_baseline(&scenes, 1, b).unwrap().rows.last().unwrap().pose.mean;
+    let pose = |b: &Baseline| score(&scenes, 1, |s| b.poses(s, 1)).unwrap().rows.last().unwrap().pose.mean;
     let regression = pose(&Baseline::Regression(model));
     let handcrafted = pose(&Baseline::Handcrafted);
     eprintln!("regression {regression:.2} %, handcrafted {handcrafted:.2} %");

@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use groupjoin::eval::poses::{GoalPredictor, score};
 use groupjoin::geometry::{Person, math::Point2};
 use groupjoin::goal::{GoalInput, GoalModel};
-use groupjoin::sim::{SimParams, scene_at};
 use groupjoin::text::TextEncoder;
+use groupjoin_data::oracle::GoalPredictor;
+use groupjoin_eval::poses::score;
+use groupjoin_sim::{SimParams, scene_at};
 
 /// Figures on the first 100 validation scenes (`groupjoin simulate --count 2000 --seed 2`),
 /// as recorded in weights/goal/PROVENANCE.md: pose validity of the lowest-energy mode, and

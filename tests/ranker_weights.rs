@@ -2,10 +2,10 @@
 //! `PROVENANCE.md` records on a fixed set: the first 200 held-out grounding scenes
 //! (seed 13), grounded end to end through `Pipeline::join_goal`.
 
-use groupjoin::eval::grounding::GroundingTally;
 use groupjoin::scene::LoadedScene;
-use groupjoin::sim::{SimParams, detailed_at};
 use groupjoin::{Observation, Pipeline};
+use groupjoin_eval::grounding::GroundingTally;
+use groupjoin_sim::{SimParams, detailed_at};
 
 /// Recorded in `weights/ranker/PROVENANCE.md`.
 const F1: f64 = 0.9744;

@@ -36,6 +36,10 @@ pub enum EvalError {
         /// What is wrong.
         reason: String,
     },
+    /// A scene's truth cannot be judged (no truth, no focal point, a person without a
+    /// position).
+    #[error(transparent)]
+    Scene(#[from] groupjoin_scene::SceneError),
     /// The hypothesis generator failed.
     #[error(transparent)]
     Partition(#[from] groupjoin_partition::PartitionError),

@@ -5,12 +5,11 @@
 use std::path::Path;
 
 use groupjoin_geometry::math::Point2;
-use groupjoin_geometry::{Grid, Obstacle, Pose2};
+use groupjoin_geometry::{Grid, MapFrame, Obstacle, Pose2};
 use groupjoin_scene::Scene;
 use image::{Rgb, RgbImage};
 
 use crate::error::{EvalError, Result};
-use crate::validity::Judge;
 
 /// Pixels per metre of the pictures.
 const PX_PER_M: f64 = 40.0;
@@ -137,7 +136,7 @@ impl Canvas {
 /// heading is valid, light red elsewhere; then the scene, the joiner (magenta) if the
 /// truth has one, and `poses` (black) if any.
 pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
-    let judge = Judge::from_scene(scene)?;
+    let judge = scene.judge()?;
     let truth = scene.truth.as_ref().expect("the judge checked the truth");
     let mut canvas = Canvas::around_scene(scene, 1.5);
     canvas.fill(|p| {
@@ -157,32 +156,47 @@ pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
     canvas.save(path)
 }
 
+/// An energy map as [`energy_map`] draws it: one value per cell of `frame`, a heading
+/// per cell and which cells are free. The goal decoder's `EnergyMap` gives all three;
+/// this crate does not depend on it.
+#[derive(Clone, Copy)]
+pub struct EnergyLayer<'a> {
+    /// Where the cells lie.
+    pub frame: MapFrame,
+    /// Energy per cell, row-major.
+    pub energy: &'a [f32],
+    /// The heading of cell `i`, radians.
+    pub heading: &'a dyn Fn(usize) -> f64,
+    /// Whether cell `i` is free.
+    pub free: &'a dyn Fn(usize) -> bool,
+}
+
+impl std::fmt::Debug for EnergyLayer<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnergyLayer").field("frame", &self.frame).field("cells", &self.energy.len()).finish()
+    }
+}
+
 /// Draws a predicted energy map: energy as grey levels (dark = low) over the map's free
 /// cells, the heading field as ticks every few cells, then the scene (members blue,
 /// bystanders grey, obstacles dark, landmarks orange) and `poses` (red, the first one
 /// larger).
-pub fn energy_map(
-    scene: &Scene,
-    members: &[u32],
-    map: &groupjoin_goal::EnergyMap,
-    poses: &[Pose2],
-    path: &Path,
-) -> Result<()> {
-    let frame = *map.frame();
+pub fn energy_map(scene: &Scene, members: &[u32], map: &EnergyLayer<'_>, poses: &[Pose2], path: &Path) -> Result<()> {
+    let frame = map.frame;
     let corners =
         [(0.0, 0.0), (frame.size as f64, 0.0), (0.0, frame.size as f64), (frame.size as f64, frame.size as f64)]
             .map(|(x, y)| frame.continuous_to_world(x, y));
     let mut canvas = Canvas::around(&corners, 0.0);
-    let energies = map.energies();
+    let energies = map.energy;
     let (emin, emax) = (0..energies.len())
-        .filter(|&i| map.is_free(i))
+        .filter(|&i| (map.free)(i))
         .map(|i| energies[i])
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), e| (a.min(e), b.max(e)));
     let span = (emax - emin).max(1e-6);
     canvas.fill(|p| {
         let (ix, iy) = frame.world_to_cell(p)?;
         let i = iy * frame.size + ix;
-        if !map.is_free(i) {
+        if !(map.free)(i) {
             return Some([235, 205, 205]);
         }
         let t = ((energies[i] - emin) / span).clamp(0.0, 1.0);
@@ -193,10 +207,10 @@ pub fn energy_map(
     for iy in (step / 2..frame.size).step_by(step) {
         for ix in (step / 2..frame.size).step_by(step) {
             let i = iy * frame.size + ix;
-            if map.is_free(i) {
+            if (map.free)(i) {
                 let c = frame.cell_center(ix, iy);
                 let tip =
-                    c + groupjoin_geometry::math::facing(map.heading(i)) * (frame.cell_metres() * step as f64 * 0.45);
+                    c + groupjoin_geometry::math::facing((map.heading)(i)) * (frame.cell_metres() * step as f64 * 0.45);
                 canvas.line(&c, &tip, 0.02, [0, 150, 140]);
             }
         }

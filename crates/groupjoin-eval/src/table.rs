@@ -4,7 +4,7 @@
 
 use groupjoin_scene::Topology;
 
-use crate::validity::Verdict;
+use groupjoin_social::Verdict;
 
 /// The K verdicts of one scene (`None` where no pose was produced).
 #[derive(Debug, Clone, PartialEq)]
@@ -97,7 +97,7 @@ pub const MARKDOWN_HEADER: &str =
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::validity::Rule;
+    use groupjoin_social::Rule;
 
     #[test]
     fn rates_are_per_sample_index_with_population_std() {

@@ -67,6 +67,49 @@ pub enum GeometryError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// A person in a list breaks [`crate::pose::validate_people`]'s rules.
+    #[error("people[{index}] (id {id}): {problem}")]
+    Person {
+        /// Position in the list.
+        index: usize,
+        /// The person's id.
+        id: PersonId,
+        /// What is wrong.
+        problem: PersonProblem,
+    },
+}
+
+/// What is wrong with one person of a list.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PersonProblem {
+    /// The position or the facing is NaN or infinite.
+    #[error("{field} is not a finite number")]
+    NotFinite {
+        /// `position` or `yaw`.
+        field: &'static str,
+    },
+    /// A coordinate lies beyond [`crate::pose::MAX_COORDINATE`] metres.
+    #[error(
+        "coordinate {value} lies beyond +-{} m; positions are metres in a local frame",
+        crate::pose::MAX_COORDINATE
+    )]
+    OutOfRange {
+        /// The coordinate.
+        value: Real,
+    },
+    /// The facing lies beyond +-[`crate::pose::MAX_YAW`] radians: almost surely degrees.
+    #[error("yaw {value} lies beyond +-{:.2} rad; facings are radians (degrees given?)", crate::pose::MAX_YAW)]
+    YawOutOfRange {
+        /// The facing.
+        value: Real,
+    },
+    /// The id was already used by an earlier person.
+    #[error("the id is also used by people[{first}]")]
+    DuplicateId {
+        /// The earlier person's index.
+        first: usize,
+    },
 }
 
 /// `Result` with [`GeometryError`].

@@ -6,7 +6,10 @@
 //!
 //! - [`math`]: `Real = f64`, point types, and the one place yaw is wrapped
 //!   ([`math::normalize_angle`], [`math::angle_diff`]);
-//! - [`Pose2`] and [`Person`]: poses and people on the ground plane;
+//! - [`Pose2`] and [`Person`]: poses and people on the ground plane, and
+//!   [`validate_people`], the one check of a list of people that every stage runs;
+//! - [`Landmark`]: a labelled region an instruction may name;
+//! - [`MapFrame`]: a square raster in a rotated, scaled frame (the goal decoder's map);
 //! - [`Camera`]: an OpenCV pinhole on a 6-DoF robot mount, world <-> pixel + depth;
 //! - [`place_person`]: a person's ground point from their bounding box and a depth
 //!   image, robust to holes and background;
@@ -46,15 +49,19 @@ pub mod camera;
 pub mod depth;
 mod error;
 pub mod grid;
+pub mod landmark;
+pub mod map_frame;
 pub mod math;
 pub mod pose;
 pub mod render;
 
 pub use camera::{Camera, Intrinsics, Mount, PixelDepth};
 pub use depth::{BBox, DepthImage, Placement, PlacementParams, place_person};
-pub use error::{GeometryError, Result};
+pub use error::{GeometryError, PersonProblem, Result};
 pub use grid::{Cell, Grid, Obstacle, OccupancyGrid};
-pub use pose::{Person, PersonId, Pose2};
+pub use landmark::Landmark;
+pub use map_frame::MapFrame;
+pub use pose::{Person, PersonId, Pose2, validate_people};
 
 /// The types most users need.
 pub mod prelude {
@@ -65,8 +72,9 @@ pub mod prelude {
     #[doc(no_inline)]
     pub use crate::grid::{Cell, Grid, Obstacle, OccupancyGrid};
     #[doc(no_inline)]
-    pub use crate::math::{Point2, Point3, Real, Vector2, angle_diff, normalize_angle};
+    pub use crate::landmark::Landmark;
     #[doc(no_inline)]
+    pub use crate::math::{Point2, Point3, Real, Vector2, angle_diff, normalize_angle};
     pub use crate::pose::{Person, PersonId, Pose2};
 }
 

@@ -98,3 +98,73 @@ mod tests {
         assert!((q - Point2::new(0.0, 1.0)).norm() < 1e-12);
     }
 }
+
+/// The largest coordinate a person may have, metres. A robot's local frame spans a few
+/// hundred metres at most; anything beyond 100 km is a unit or frame slip, and would only
+/// reach the models as an overflow.
+pub const MAX_COORDINATE: Real = 1.0e5;
+
+/// The largest facing magnitude accepted, radians (two full turns). Unwrapped trackers
+/// may exceed pi a little; degrees (90, 180, -90) exceed this by far.
+pub const MAX_YAW: Real = 4.0 * std::f64::consts::PI;
+
+/// Checks a list of people: finite positions within [`MAX_COORDINATE`], finite facings
+/// within [`MAX_YAW`], unique ids. The one validator that every stage uses, so that a bad
+/// person is reported the same way (with their index) wherever it is found.
+///
+/// # Errors
+/// [`crate::GeometryError::Person`] for the first person at fault.
+pub fn validate_people(people: &[Person]) -> crate::Result<()> {
+    use crate::error::PersonProblem;
+    let mut seen = std::collections::HashMap::with_capacity(people.len());
+    for (index, p) in people.iter().enumerate() {
+        let fail = |problem| Err(crate::GeometryError::Person { index, id: p.id, problem });
+        if !(p.position.x.is_finite() && p.position.y.is_finite()) {
+            return fail(PersonProblem::NotFinite { field: "position" });
+        }
+        if let Some(&value) = [p.position.x, p.position.y].iter().find(|v| v.abs() > MAX_COORDINATE) {
+            return fail(PersonProblem::OutOfRange { value });
+        }
+        match p.yaw {
+            Some(y) if !y.is_finite() => return fail(PersonProblem::NotFinite { field: "yaw" }),
+            Some(value) if value.abs() > MAX_YAW => return fail(PersonProblem::YawOutOfRange { value }),
+            _ => {}
+        }
+        if let Some(&first) = seen.get(&p.id) {
+            return fail(PersonProblem::DuplicateId { first });
+        }
+        seen.insert(p.id, index);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod validate_tests {
+    use super::*;
+    use crate::GeometryError;
+    use crate::error::PersonProblem;
+
+    fn problem(people: &[Person]) -> Option<(usize, PersonProblem)> {
+        match validate_people(people) {
+            Ok(()) => None,
+            Err(GeometryError::Person { index, problem, .. }) => Some((index, problem)),
+            Err(e) => panic!("unexpected {e}"),
+        }
+    }
+
+    #[test]
+    fn each_problem_is_named_with_its_index() {
+        let ok = Person::new(0, Point2::new(1.0, 2.0), Some(3.0));
+        assert_eq!(problem(&[ok]), None);
+        let nan = Person::new(1, Point2::new(f64::NAN, 0.0), None);
+        assert_eq!(problem(&[ok, nan]), Some((1, PersonProblem::NotFinite { field: "position" })));
+        let far = Person::new(1, Point2::new(1e300, 0.0), None);
+        assert_eq!(problem(&[ok, far]), Some((1, PersonProblem::OutOfRange { value: 1e300 })));
+        let degrees = Person::new(1, Point2::new(0.0, 0.0), Some(-90.0));
+        assert_eq!(problem(&[ok, degrees]), Some((1, PersonProblem::YawOutOfRange { value: -90.0 })));
+        let twin = Person::new(0, Point2::new(0.0, 0.0), None);
+        assert_eq!(problem(&[ok, twin]), Some((1, PersonProblem::DuplicateId { first: 0 })));
+        let msg = validate_people(&[ok, degrees]).unwrap_err().to_string();
+        assert!(msg.starts_with("people[1] (id 1): yaw -90"), "{msg}");
+    }
+}

@@ -43,6 +43,20 @@ pub struct GoalInput<'a> {
     pub text: &'a [f32],
 }
 
+impl<'a> GoalInput<'a> {
+    /// The input of a group in its surroundings ([`groupjoin_social::JoinContext`]) and
+    /// an instruction embedding.
+    pub fn from_context(ctx: &'a groupjoin_social::JoinContext, text: &'a [f32]) -> Self {
+        Self {
+            members: &ctx.group.members,
+            others: &ctx.others,
+            obstacles: &ctx.obstacles,
+            robot_radius: ctx.robot_radius,
+            text,
+        }
+    }
+}
+
 /// Membership index of a person token: member or bystander, with or without a known
 /// facing (the additive membership embeddings of the People Encoder).
 pub fn membership_index(is_member: bool, has_facing: bool) -> u32 {
@@ -75,7 +89,7 @@ impl Features {
     /// Builds the features of `input` on a `size x size` map spanning `[-half, half]^2`,
     /// keeping the members and the `max_people - members` nearest others as tokens.
     pub fn new(input: &GoalInput<'_>, half: f64, size: usize, max_people: usize) -> Self {
-        let frame = MapFrame::of_group(input.members, half, size);
+        let frame = crate::frame::of_group(input.members, half, size);
         let n = frame.len();
         let mut raster = vec![0.0f32; CHANNELS * n];
         let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =

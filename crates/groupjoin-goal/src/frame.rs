@@ -3,115 +3,37 @@
 //!
 //! Origin at the members' centroid; x along the members' mean facing (a queue and an
 //! audience then always look the same way), or towards the first member when the facings
-//! cancel out (a closed circle); lengths in units of the global scale `s` = the members'
-//! mean distance from the centroid, at least [`MIN_SCALE`]. The map covers
-//! `[-half, half]^2` in those units with `size x size` cells; cell `(ix, iy)` is row `iy`
-//! (growing with the frame's y) of a row-major raster.
+//! cancel out (a closed circle): the canonical group frame,
+//! [`groupjoin_social::group::group_pose`]. Lengths are in units of the global scale `s`
+//! = the members' mean distance from the centroid, at least [`MIN_SCALE`].
 
-use groupjoin_geometry::math::{Point2, Vector2, facing, heading_of};
-use groupjoin_geometry::{Person, Pose2};
+use groupjoin_geometry::Person;
+pub use groupjoin_geometry::map_frame::MapFrame;
+use groupjoin_social::group::{group_pose, mean_radius};
 
 /// Smallest global scale, metres: a tight pair still gets a map large enough to join.
 pub const MIN_SCALE: f64 = 0.8;
 
-/// Where a map lies in the world.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MapFrame {
-    /// The canonical frame in the world.
-    pub pose: Pose2,
-    /// The global scale, metres per map unit.
-    pub scale: f64,
-    /// Half the map's side, in map units.
-    pub half: f64,
-    /// Cells per side.
-    pub size: usize,
-}
-
-/// The canonical frame of a group: origin at the centroid, x along the mean facing (or
-/// towards the first member when the facings cancel out, as in a closed circle).
-pub fn group_pose(members: &[Person]) -> Pose2 {
-    let n = members.len().max(1) as f64;
-    let c = Point2::from(members.iter().map(|m| m.position.coords).sum::<Vector2>() / n);
-    let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum::<Vector2>() / n;
-    let yaw =
-        if mean.norm() > 0.3 { heading_of(&mean) } else { members.first().and_then(|m| heading_of(&(m.position - c))) }
-            .unwrap_or(0.0);
-    Pose2::new(c.x, c.y, yaw)
-}
-
-impl MapFrame {
-    /// The frame of a group (non-empty `members`).
-    pub fn of_group(members: &[Person], half: f64, size: usize) -> Self {
-        let pose = group_pose(members);
-        let n = members.len().max(1) as f64;
-        let spread = members.iter().map(|m| (m.position - pose.position()).norm()).sum::<f64>() / n;
-        Self { pose, scale: spread.max(MIN_SCALE), half, size }
-    }
-
-    /// Side of a cell in metres.
-    pub fn cell_metres(&self) -> f64 {
-        2.0 * self.half * self.scale / self.size as f64
-    }
-
-    /// Number of cells.
-    pub fn len(&self) -> usize {
-        self.size * self.size
-    }
-
-    /// Always false.
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
-    /// The world point at continuous cell coordinates (cell centres at `i + 0.5`).
-    pub fn continuous_to_world(&self, cx: f64, cy: f64) -> Point2 {
-        let unit = 2.0 * self.half / self.size as f64;
-        let local = Point2::new((cx * unit - self.half) * self.scale, (cy * unit - self.half) * self.scale);
-        self.pose.transform_point(&local)
-    }
-
-    /// The world position of cell `(ix, iy)`'s centre.
-    pub fn cell_center(&self, ix: usize, iy: usize) -> Point2 {
-        self.continuous_to_world(ix as f64 + 0.5, iy as f64 + 0.5)
-    }
-
-    /// Continuous cell coordinates of a world point.
-    pub fn world_to_continuous(&self, p: &Point2) -> (f64, f64) {
-        let local = self.pose.inverse_transform_point(p);
-        let unit = 2.0 * self.half / self.size as f64;
-        ((local.x / self.scale + self.half) / unit, (local.y / self.scale + self.half) / unit)
-    }
-
-    /// The cell holding a world point, `None` outside the map.
-    pub fn world_to_cell(&self, p: &Point2) -> Option<(usize, usize)> {
-        let (cx, cy) = self.world_to_continuous(p);
-        let inside = cx >= 0.0 && cy >= 0.0 && cx < self.size as f64 && cy < self.size as f64;
-        inside.then_some((cx as usize, cy as usize))
-    }
-
-    /// A world point in map units of the canonical frame.
-    pub fn to_local(&self, p: &Point2) -> Point2 {
-        let l = self.pose.inverse_transform_point(p);
-        Point2::new(l.x / self.scale, l.y / self.scale)
-    }
+/// The map frame of a group (non-empty `members`): `half` map units each side of the
+/// centroid, `size` cells per side.
+pub fn of_group(members: &[Person], half: f64, size: usize) -> MapFrame {
+    let pose = group_pose(members);
+    let spread = mean_radius(&members.iter().map(|m| m.position).collect::<Vec<_>>());
+    MapFrame { pose, scale: spread.max(MIN_SCALE), half, size }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use groupjoin_geometry::math::Point2;
 
     #[test]
-    fn cells_round_trip_and_the_frame_follows_the_group() {
+    fn the_frame_follows_the_group() {
         let members =
             [Person::new(0, Point2::new(2.0, 1.0), Some(1.57)), Person::new(1, Point2::new(2.0, 0.0), Some(1.57))];
-        let f = MapFrame::of_group(&members, 3.0, 64);
+        let f = of_group(&members, 3.0, 64);
         assert!((f.pose.yaw - 1.57).abs() < 1e-9);
         assert_eq!(f.scale, MIN_SCALE);
-        assert!((f.cell_metres() - 6.0 * 0.8 / 64.0).abs() < 1e-12);
-        for (ix, iy) in [(0, 0), (10, 40), (63, 63)] {
-            assert_eq!(f.world_to_cell(&f.cell_center(ix, iy)), Some((ix, iy)));
-        }
-        let centre = f.continuous_to_world(32.0, 32.0);
-        assert!((centre - Point2::new(2.0, 0.5)).norm() < 1e-9);
+        assert!((f.continuous_to_world(32.0, 32.0) - Point2::new(2.0, 0.5)).norm() < 1e-9);
     }
 }

@@ -7,7 +7,9 @@
 //! - [`energy`]: [`EnergyMap`] with world <-> cell mapping, [`EnergyMap::modes`] and
 //!   [`EnergyMap::sample`];
 //! - [`GoalModel`]: the shipped weights loaded once, `predict` per query;
-//! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log).
+//! - [`regression`]: the paper's per-size regression baseline;
+//! - [`train`]: the decoder's training step on [`groupjoin_nn::train`] (AdamW, checkpoints
+//!   that resume, a per-epoch log, a progress bar).
 //!
 //! ```no_run
 //! use groupjoin_geometry::{math::Point2, Person};
@@ -29,12 +31,12 @@ pub mod energy;
 pub mod features;
 pub mod frame;
 pub mod model;
+pub mod regression;
 pub mod train;
 
 use std::path::{Path, PathBuf};
 
-use candle_core::{DType, Device, Tensor};
-use candle_nn::VarBuilder;
+use candle_core::{Device, Tensor};
 
 pub use energy::{EnergyMap, ScoredPose};
 pub use features::{Features, GoalInput};
@@ -45,33 +47,48 @@ pub use model::{Config, Model};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GoalError {
-    /// A file could not be read or written.
-    #[error("{}: {source}", file.display())]
-    Io {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// `config.json` is malformed.
-    #[error("{}: {source}", file.display())]
-    Config {
-        /// The file.
-        file: PathBuf,
-        /// The parser's error.
-        #[source]
-        source: serde_json::Error,
-    },
-    /// A tensor operation failed (a weight missing or misshapen, typically).
+    /// Loading, saving or training failed (a file, the config, a checkpoint).
+    #[error(transparent)]
+    Model(#[from] groupjoin_nn::NnError),
+    /// A tensor operation failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
-    /// The input cannot be answered.
-    #[error("goal input: {0}")]
-    Input(&'static str),
+    /// The group to join has no members.
+    #[error("goal input: the group has no members")]
+    EmptyGroup,
+    /// The instruction embedding's width is not the model's.
+    #[error("goal input: the instruction embedding has {found} values, the model reads {expected}")]
+    TextWidth {
+        /// The model's `text_dim`.
+        expected: usize,
+        /// The embedding's length.
+        found: usize,
+    },
+    /// The network's output does not cover the map (a model of another map size).
+    #[error("goal output: {found} values for a map that needs {expected}")]
+    OutputSize {
+        /// `3 x size x size`.
+        expected: usize,
+        /// What came out.
+        found: usize,
+    },
+    /// The regression baseline's files are malformed.
+    #[error("{}: {field}: {reason}", file.display())]
+    Regression {
+        /// The file.
+        file: PathBuf,
+        /// The tensor or field at fault.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The caller's per-epoch validation failed.
-    #[error("validation: {0}")]
-    Validation(String),
+    #[error("validation: {source}")]
+    Validation {
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 /// `Result` with [`GoalError`].
@@ -111,7 +128,7 @@ pub fn energy_map(out: &Tensor, features: &Features, temperature: f64) -> Result
     let n = features.frame.len();
     let flat: Vec<f32> = out.flatten_all()?.to_vec1()?;
     if flat.len() != 3 * n {
-        return Err(GoalError::Input("network output does not match the map size"));
+        return Err(GoalError::OutputSize { expected: 3 * n, found: flat.len() });
     }
     let (e, rest) = flat.split_at(n);
     let (c, s) = rest.split_at(n);
@@ -140,22 +157,17 @@ pub struct GoalModel {
 
 impl GoalModel {
     /// Loads `config.json` and `model.safetensors` from a directory, on the CPU.
+    ///
+    /// # Errors
+    /// [`GoalError::Model`] naming the file that is missing or malformed.
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
-        let dir = dir.as_ref();
-        let cfg_file = dir.join("config.json");
-        let text = std::fs::read(&cfg_file).map_err(|source| GoalError::Io { file: cfg_file.clone(), source })?;
-        let cfg: Config =
-            serde_json::from_slice(&text).map_err(|source| GoalError::Config { file: cfg_file, source })?;
-        let weights = dir.join("model.safetensors");
-        let bytes = std::fs::read(&weights).map_err(|source| GoalError::Io { file: weights, source })?;
-        let device = Device::Cpu;
-        let vb = VarBuilder::from_buffered_safetensors(bytes, DType::F32, &device)?;
-        Ok(Self { model: Model::new(&cfg, vb)?, device })
+        let (cfg, vb) = groupjoin_nn::dir::load::<Config>(dir.as_ref())?;
+        Ok(Self { model: Model::new(&cfg, vb)?, device: groupjoin_nn::device() })
     }
 
     /// Wraps a model (for example one just trained).
     pub fn from_model(model: Model) -> Self {
-        Self { model, device: Device::Cpu }
+        Self { model, device: groupjoin_nn::device() }
     }
 
     /// The configuration.
@@ -166,10 +178,10 @@ impl GoalModel {
     /// The features of a query at this model's map size.
     pub fn features(&self, input: &GoalInput<'_>) -> Result<Features> {
         if input.members.is_empty() {
-            return Err(GoalError::Input("the group has no members"));
+            return Err(GoalError::EmptyGroup);
         }
         if input.text.len() != self.config().text_dim {
-            return Err(GoalError::Input("the instruction embedding has the wrong width"));
+            return Err(GoalError::TextWidth { expected: self.config().text_dim, found: input.text.len() });
         }
         let c = self.config();
         Ok(Features::new(input, c.half, c.size, c.max_people))

@@ -1,7 +1,5 @@
 //! The crate's error type.
 
-use groupjoin_geometry::PersonId;
-
 /// Everything that can go wrong generating hypotheses.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -14,23 +12,17 @@ pub enum PartitionError {
         /// Why it is rejected.
         reason: String,
     },
-    /// A person's position or facing is NaN or infinite.
-    #[error("person {id}: {field} is not finite")]
-    NonFinite {
-        /// The person.
-        id: PersonId,
-        /// `position` or `yaw`.
-        field: &'static str,
-    },
-    /// Two people share an id, so hypotheses would be ambiguous.
-    #[error("person id {0} appears twice")]
-    DuplicateId(PersonId),
+    /// A person is unusable (not finite, out of range, a repeated id).
+    #[error(transparent)]
+    People(#[from] groupjoin_geometry::GeometryError),
     /// The eigensolver did not converge (not seen in practice for these small, symmetric,
     /// well-scaled matrices).
-    #[error("eigendecomposition of the {size}x{size} Laplacian failed")]
+    #[error("eigendecomposition of the {size}x{size} Laplacian failed: {cause:?}")]
     Eigen {
         /// Size of the node set.
         size: usize,
+        /// faer's reason.
+        cause: faer::linalg::evd::EvdError,
     },
 }
 

@@ -112,21 +112,11 @@ impl ValidHypothesisParams {
     /// be told apart and stay together.
     ///
     /// # Errors
-    /// [`PartitionError::NonFinite`] for a NaN or infinite position or yaw,
-    /// [`PartitionError::DuplicateId`] for a repeated id.
+    /// [`PartitionError::People`] for a person that
+    /// [`groupjoin_geometry::validate_people`] rejects (not finite, out of range, a
+    /// repeated id).
     pub fn generate(&self, people: &[Person]) -> Result<HypothesisSet> {
-        let mut ids = HashSet::with_capacity(people.len());
-        for p in people {
-            if !(p.position.x.is_finite() && p.position.y.is_finite()) {
-                return Err(PartitionError::NonFinite { id: p.id, field: "position" });
-            }
-            if p.yaw.is_some_and(|y| !y.is_finite()) {
-                return Err(PartitionError::NonFinite { id: p.id, field: "yaw" });
-            }
-            if !ids.insert(p.id) {
-                return Err(PartitionError::DuplicateId(p.id));
-            }
-        }
+        groupjoin_geometry::validate_people(people)?;
         let n = people.len();
         let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
         let mut c = Collector { ids: &ids, seen: HashSet::new(), out: Vec::new() };
@@ -224,7 +214,7 @@ impl ValidHypothesisParams {
             let off = -aff[a * m + b] * inv_sqrt[a] * inv_sqrt[b];
             if a == b { 1.0 + off } else { off }
         });
-        let eig = lsym.self_adjoint_eigen(Side::Lower).map_err(|_| PartitionError::Eigen { size: m })?;
+        let eig = lsym.self_adjoint_eigen(Side::Lower).map_err(|cause| PartitionError::Eigen { size: m, cause })?;
         let u = eig.U();
         let mut fiedler: Vec<f64> = (0..m).map(|a| u[(a, 1)] * inv_sqrt[a]).collect();
         let pivot = (0..m).fold(0, |best, a| if fiedler[a].abs() > fiedler[best].abs() + 1e-12 { a } else { best });

@@ -3,7 +3,7 @@
 use std::collections::HashSet;
 use std::f64::consts::PI;
 
-use groupjoin_geometry::{Person, math::Point2};
+use groupjoin_geometry::{GeometryError, Person, PersonProblem, math::Point2};
 use groupjoin_partition::{HypothesisParams, HypothesisSet, PartitionError, hypotheses};
 
 fn at(id: u32, x: f64, y: f64) -> Person {
@@ -113,11 +113,17 @@ fn degenerate_input_has_documented_results() {
 #[test]
 fn bad_input_is_an_error() {
     let nan = [at(0, 0.0, 0.0), at(1, f64::NAN, 0.0)];
-    assert_eq!(hypotheses(&nan), Err(PartitionError::NonFinite { id: 1, field: "position" }));
+    let problem = |people: &[Person]| match hypotheses(people) {
+        Err(PartitionError::People(GeometryError::Person { index, id, problem })) => (index, id, problem),
+        other => panic!("expected a person error, got {other:?}"),
+    };
+    assert_eq!(problem(&nan), (1, 1, PersonProblem::NotFinite { field: "position" }));
     let inf_yaw = [at(0, 0.0, 0.0), Person { yaw: Some(f64::INFINITY), ..at(1, 1.0, 0.0) }];
-    assert_eq!(hypotheses(&inf_yaw), Err(PartitionError::NonFinite { id: 1, field: "yaw" }));
+    assert_eq!(problem(&inf_yaw), (1, 1, PersonProblem::NotFinite { field: "yaw" }));
     let dup = [at(3, 0.0, 0.0), at(3, 1.0, 0.0)];
-    assert_eq!(hypotheses(&dup), Err(PartitionError::DuplicateId(3)));
+    assert_eq!(problem(&dup), (1, 3, PersonProblem::DuplicateId { first: 0 }));
+    let far = [at(0, 0.0, 0.0), at(1, 1e300, 0.0)];
+    assert_eq!(problem(&far), (1, 1, PersonProblem::OutOfRange { value: 1e300 }));
 }
 
 #[test]

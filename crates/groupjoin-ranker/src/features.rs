@@ -54,16 +54,11 @@ impl SceneFeatures {
     /// Token indices of a hypothesis's members.
     ///
     /// # Errors
-    /// [`RankerError::Input`] for an id that is not in the scene.
+    /// [`RankerError::UnknownMember`] for an id that is not in the scene.
     pub fn member_indices(&self, hypothesis: &[PersonId]) -> Result<Vec<usize>> {
         hypothesis
             .iter()
-            .map(|id| {
-                self.ids
-                    .iter()
-                    .position(|i| i == id)
-                    .ok_or(RankerError::Input(format!("hypothesis member {id} is not in the scene")))
-            })
+            .map(|id| self.ids.iter().position(|i| i == id).ok_or(RankerError::UnknownMember { id: *id }))
             .collect()
     }
 }
@@ -93,24 +88,20 @@ impl TextFeatures {
 /// Computes the features of a scene. `scale` is the config's metres per unit.
 ///
 /// # Errors
-/// [`RankerError::Input`] for no people, a non-finite value, an empty landmark outline,
-/// a label embedding of the wrong width or a repeated id.
+/// [`RankerError::NoPeople`], [`RankerError::RobotPose`], [`RankerError::People`] (see
+/// [`groupjoin_geometry::validate_people`]), [`RankerError::LandmarkOutline`] or
+/// [`RankerError::EmbeddingWidth`].
 pub fn scene_features(scene: &SceneInput<'_>, scale: f64, text_dim: usize) -> Result<SceneFeatures> {
     if scene.people.is_empty() {
-        return Err(RankerError::Input("the scene has no people".into()));
+        return Err(RankerError::NoPeople);
     }
     if !scene.robot.is_finite() {
-        return Err(RankerError::Input("the robot pose is not finite".into()));
+        return Err(RankerError::RobotPose);
     }
+    groupjoin_geometry::validate_people(scene.people)?;
     let mut ids = Vec::with_capacity(scene.people.len());
     let mut people = Vec::with_capacity(scene.people.len() * PERSON_FEATURES);
     for p in scene.people {
-        if ids.contains(&p.id) {
-            return Err(RankerError::Input(format!("person id {} appears twice", p.id)));
-        }
-        if !(p.position.x.is_finite() && p.position.y.is_finite() && p.yaw.is_none_or(f64::is_finite)) {
-            return Err(RankerError::Input(format!("person {} has a non-finite position or yaw", p.id)));
-        }
         ids.push(p.id);
         let local = scene.robot.inverse_transform_point(&p.position);
         let dist = local.coords.norm();
@@ -128,13 +119,14 @@ pub fn scene_features(scene: &SceneInput<'_>, scale: f64, text_dim: usize) -> Re
     let mut labels = Vec::with_capacity(scene.landmarks.len() * text_dim);
     for (i, l) in scene.landmarks.iter().enumerate() {
         if l.outline.is_empty() || l.outline.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
-            return Err(RankerError::Input(format!("landmark {i} has an empty or non-finite outline")));
+            return Err(RankerError::LandmarkOutline { index: i });
         }
         if l.label_embedding.len() != text_dim {
-            return Err(RankerError::Input(format!(
-                "landmark {i}: label embedding has {} values, expected {text_dim}",
-                l.label_embedding.len()
-            )));
+            return Err(RankerError::EmbeddingWidth {
+                what: format!("landmarks[{i}]"),
+                expected: text_dim,
+                found: l.label_embedding.len(),
+            });
         }
         let n = l.outline.len() as f64;
         let centre = Point2::from(l.outline.iter().fold(Point2::origin().coords, |a, p| a + p.coords) / n);
@@ -149,7 +141,8 @@ pub fn scene_features(scene: &SceneInput<'_>, scale: f64, text_dim: usize) -> Re
 /// Pads scenes and their instructions into one batch (`image: None`).
 ///
 /// # Errors
-/// [`RankerError::Input`] when the lists differ in length or a text is empty.
+/// [`RankerError::BatchMismatch`], [`RankerError::EmptyInstruction`] or
+/// [`RankerError::EmbeddingWidth`].
 pub fn scene_batch(
     scenes: &[&SceneFeatures],
     texts: &[&TextFeatures],
@@ -157,10 +150,10 @@ pub fn scene_batch(
     device: &Device,
 ) -> Result<SceneBatch> {
     if scenes.len() != texts.len() || scenes.is_empty() {
-        return Err(RankerError::Input(format!("{} scenes for {} texts", scenes.len(), texts.len())));
+        return Err(RankerError::BatchMismatch { scenes: scenes.len(), texts: texts.len() });
     }
     if texts.iter().any(|t| t.len == 0) {
-        return Err(RankerError::Input("an instruction has no tokens".into()));
+        return Err(RankerError::EmptyInstruction);
     }
     let b = scenes.len();
     let p = scenes.iter().map(|s| s.ids.len()).max().unwrap_or(0);
@@ -203,10 +196,11 @@ pub fn scene_batch(
         tokens[i * t * text_dim..][..x.len * text_dim].copy_from_slice(&x.tokens);
         text_mask[i * t..][..x.len].fill(1.0);
         if x.embedding.len() != text_dim {
-            return Err(RankerError::Input(format!(
-                "text embedding has {} values, expected {text_dim}",
-                x.embedding.len()
-            )));
+            return Err(RankerError::EmbeddingWidth {
+                what: "instruction".into(),
+                expected: text_dim,
+                found: x.embedding.len(),
+            });
         }
         embedding.extend_from_slice(&x.embedding);
     }

@@ -7,7 +7,6 @@
 //!   [`SceneFeatures`]) and the instruction's token states ([`TextFeatures`]);
 //! - [`model`]: the network ([`Config`], [`GeoEncoder`]) and the dynamic-margin ranking
 //!   loss;
-//! - [`negatives`]: perturbed negatives of the true group for training;
 //! - [`Ranker`]: the shipped weights loaded once, [`Ranker::rank`] per query;
 //! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log).
 //!
@@ -34,15 +33,13 @@ pub use candle_nn;
 
 pub mod features;
 pub mod model;
-pub mod negatives;
 pub mod train;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use candle_core::{DType, Device, Tensor};
-use candle_nn::VarBuilder;
+use candle_core::{DType, Tensor};
 use groupjoin_geometry::PersonId;
-use groupjoin_scene::Topology;
+use groupjoin_social::Topology;
 use groupjoin_text::TextEncoding;
 
 pub use features::{LandmarkInput, SceneFeatures, SceneInput, TextFeatures};
@@ -52,33 +49,79 @@ pub use model::{Config, GeoEncoder};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RankerError {
-    /// A file could not be read or written.
-    #[error("{}: {source}", file.display())]
-    Io {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// `config.json` is malformed.
-    #[error("{}: {source}", file.display())]
-    Config {
-        /// The file.
-        file: PathBuf,
-        /// The parser's error.
-        #[source]
-        source: serde_json::Error,
-    },
-    /// A tensor operation failed (a weight missing or misshapen, typically).
+    /// Loading, saving or training failed (a file, the config, a checkpoint).
+    #[error(transparent)]
+    Model(#[from] groupjoin_nn::NnError),
+    /// A tensor operation failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
-    /// The input cannot be ranked.
-    #[error("ranker input: {0}")]
-    Input(String),
+    /// A person is unusable (not finite, out of range, a repeated id).
+    #[error(transparent)]
+    People(#[from] groupjoin_geometry::GeometryError),
+    /// The scene has nobody in it.
+    #[error("ranker input: the scene has no people")]
+    NoPeople,
+    /// The robot's pose is not finite.
+    #[error("ranker input: the robot pose is not finite")]
+    RobotPose,
+    /// A landmark's outline is empty or not finite.
+    #[error("landmarks[{index}]: the outline is empty or not finite")]
+    LandmarkOutline {
+        /// The landmark.
+        index: usize,
+    },
+    /// An embedding has another width than the model's.
+    #[error("{what}: the embedding has {found} values, the model reads {expected}")]
+    EmbeddingWidth {
+        /// `landmarks[i]` or `instruction`.
+        what: String,
+        /// The model's `text_dim`.
+        expected: usize,
+        /// The embedding's length.
+        found: usize,
+    },
+    /// An instruction has no tokens.
+    #[error("ranker input: an instruction has no tokens")]
+    EmptyInstruction,
+    /// A batch pairs a different number of scenes and instructions (or none).
+    #[error("ranker input: {scenes} scenes for {texts} instructions")]
+    BatchMismatch {
+        /// Scenes given.
+        scenes: usize,
+        /// Instructions given.
+        texts: usize,
+    },
+    /// There is nothing to rank.
+    #[error("ranker input: no hypotheses to rank")]
+    NoHypotheses,
+    /// A hypothesis is empty or names a token outside the scene.
+    #[error("hypotheses[{index}] is empty or names a token outside the scene")]
+    BadHypothesis {
+        /// The hypothesis.
+        index: usize,
+    },
+    /// A hypothesis names an id nobody in the scene has.
+    #[error("hypothesis member {id} is not in the scene")]
+    UnknownMember {
+        /// The id.
+        id: PersonId,
+    },
+    /// A training sample has no hypotheses, or not one F1 per hypothesis.
+    #[error("training sample {index}: needs hypotheses with one F1 each")]
+    BadSample {
+        /// The sample's place in the batch.
+        index: usize,
+    },
+    /// The network produced a non-finite score: the inputs overflowed it.
+    #[error("the model produced a non-finite score")]
+    NonFiniteScore,
     /// The caller's per-epoch validation failed.
-    #[error("validation: {0}")]
-    Validation(String),
+    #[error("validation: {source}")]
+    Validation {
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 /// `Result` with [`RankerError`].
@@ -94,7 +137,7 @@ pub struct Ranking {
     /// The best hypothesis's topology.
     pub topology: Topology,
     /// Probabilities of queue, conversation, audience for the best hypothesis.
-    pub topology_probs: [f32; 3],
+    pub topology_probs: [f32; Topology::COUNT],
 }
 
 impl Ranking {
@@ -116,18 +159,10 @@ impl Ranker {
     /// Loads `config.json` and `model.safetensors` from `dir`, on the CPU.
     ///
     /// # Errors
-    /// [`RankerError::Io`], [`RankerError::Config`] or [`RankerError::Candle`] naming what
-    /// is missing or malformed.
+    /// [`RankerError::Model`] naming the file that is missing or malformed,
+    /// [`RankerError::Candle`] for a weight of the wrong shape.
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
-        let dir = dir.as_ref();
-        let read = |name: &str| {
-            let file = dir.join(name);
-            std::fs::read(&file).map_err(|source| RankerError::Io { file, source })
-        };
-        let cfg: Config = serde_json::from_slice(&read("config.json")?)
-            .map_err(|source| RankerError::Config { file: dir.join("config.json"), source })?;
-        let device = Device::Cpu;
-        let vb = VarBuilder::from_buffered_safetensors(read("model.safetensors")?, DType::F32, &device)?;
+        let (cfg, vb) = groupjoin_nn::dir::load::<Config>(dir.as_ref())?;
         Ok(Self { model: GeoEncoder::new(&cfg, vb)? })
     }
 
@@ -144,9 +179,9 @@ impl Ranker {
     /// Scores every hypothesis (lists of person ids) of a scene against an instruction.
     ///
     /// # Errors
-    /// [`RankerError::Input`] for an empty hypothesis list, a hypothesis that is empty or
-    /// names someone not in the scene, or a bad scene (see
-    /// [`features::scene_features`]).
+    /// [`RankerError::NoHypotheses`], [`RankerError::BadHypothesis`] or
+    /// [`RankerError::UnknownMember`] for the hypotheses, a bad scene (see
+    /// [`features::scene_features`]), [`RankerError::NonFiniteScore`].
     pub fn rank(&self, scene: &SceneInput<'_>, text: &TextEncoding, hypotheses: &[Vec<PersonId>]) -> Result<Ranking> {
         let cfg = self.model.config();
         let features = features::scene_features(scene, cfg.scale, cfg.text_dim)?;
@@ -178,12 +213,12 @@ pub fn rank_features_with(
     text: &TextFeatures,
     hypotheses: &[Vec<usize>],
 ) -> Result<Ranking> {
-    let device = Device::Cpu;
+    let device = groupjoin_nn::device();
     if hypotheses.is_empty() {
-        return Err(RankerError::Input("no hypotheses to rank".into()));
+        return Err(RankerError::NoHypotheses);
     }
     if let Some(i) = hypotheses.iter().position(|h| h.is_empty() || h.iter().any(|&m| m >= scene.ids.len())) {
-        return Err(RankerError::Input(format!("hypothesis {i} is empty or names a token outside the scene")));
+        return Err(RankerError::BadHypothesis { index: i });
     }
     let cfg = model.config();
     let batch = features::scene_batch(&[scene], &[text], cfg.text_dim, &device)?;
@@ -198,10 +233,11 @@ pub fn rank_features_with(
     let (scores, topology) = model.score(&enc, &rows, &membership, &stats)?;
     let scores: Vec<f32> = scores.to_vec1()?;
     if scores.iter().any(|s| !s.is_finite()) {
-        return Err(RankerError::Input("the model produced a non-finite score".into()));
+        return Err(RankerError::NonFiniteScore);
     }
     let best = (0..r).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
     let probs = candle_nn::ops::softmax(&topology.get(best)?, 0)?.to_vec1::<f32>()?;
-    let t = (0..3).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
-    Ok(Ranking { scores, best, topology: Topology::ALL[t], topology_probs: [probs[0], probs[1], probs[2]] })
+    let t = (0..Topology::COUNT).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
+    let topology_probs = std::array::from_fn(|k| probs.get(k).copied().unwrap_or(0.0));
+    Ok(Ranking { scores, best, topology: Topology::ALL[t], topology_probs })
 }

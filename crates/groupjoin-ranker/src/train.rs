@@ -3,14 +3,10 @@
 //! checkpoint per epoch that a later run resumes from, and a log line per epoch with a
 //! validation figure supplied by the caller (this crate does not generate hypotheses).
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::time::Instant;
-
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
-use rand::SeedableRng;
-use rand::seq::SliceRandom;
+use candle_nn::{VarBuilder, VarMap};
+use groupjoin_nn::train::{BatchLoss, ReseedRules, fit};
+pub use groupjoin_nn::train::{EpochRecord, TrainOptions};
 
 use crate::features::{SceneFeatures, TextFeatures, hypothesis_features, membership_row, scene_batch};
 use crate::model::{Config, GeoEncoder, HYPOTHESIS_FEATURES, text_loss};
@@ -47,21 +43,6 @@ pub struct Sample {
     pub topology: u32,
 }
 
-/// Settings of a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrainOptions {
-    /// Epochs in all (a resumed run goes on to this number).
-    pub epochs: usize,
-    /// Scenes per mini-batch.
-    pub batch_size: usize,
-    /// AdamW learning rate.
-    pub learning_rate: f64,
-    /// Seed of the initialisation and of the shuffles.
-    pub seed: u64,
-    /// Directory for `epoch_N.safetensors` checkpoints and `log.jsonl`.
-    pub run_dir: PathBuf,
-}
-
 /// The parts of a mini-batch's loss.
 #[derive(Debug)]
 pub struct Loss {
@@ -85,10 +66,11 @@ pub struct Loss {
 /// make the exact group win.
 ///
 /// # Errors
-/// [`RankerError::Input`] for an empty batch or a sample without hypotheses.
+/// [`RankerError::BadSample`] for a sample without hypotheses or without one F1 each,
+/// [`RankerError::BatchMismatch`] for an empty batch.
 pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> Result<Loss> {
-    if samples.iter().any(|s| s.hypotheses.is_empty() || s.hypotheses.len() != s.f1.len()) {
-        return Err(RankerError::Input("a sample needs hypotheses with one F1 each".into()));
+    if let Some(index) = samples.iter().position(|s| s.hypotheses.is_empty() || s.hypotheses.len() != s.f1.len()) {
+        return Err(RankerError::BadSample { index });
     }
     let cfg = model.config();
     let scenes: Vec<&SceneFeatures> = samples.iter().flat_map(|s| [&s.scene, &s.scene]).collect();
@@ -164,37 +146,21 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
     })
 }
 
-/// Re-draws every variable of a freshly built model from a seeded RNG (candle's CPU
-/// device has no settable seed, and runs must be reproducible): uniform with each
-/// variable's initial spread, normal(0, 1) for embeddings, layer norms left as built.
+/// How the ranker's variables are initialised: membership and image embeddings from
+/// normal(0, 1), layer norms as built, the rest uniform at candle's spread.
+pub const RESEED: ReseedRules<'static> = ReseedRules { normal: &["membership", "image"], keep: &["norm"] };
+
+/// Re-draws every variable of a freshly built ranker from `seed` ([`RESEED`]).
+///
+/// # Errors
+/// candle's.
 pub fn reseed(varmap: &VarMap, seed: u64) -> Result<()> {
-    use rand::RngExt;
-    let data = varmap.data().lock().expect("the var map lock is never poisoned");
-    let mut names: Vec<&String> = data.keys().collect();
-    names.sort();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let normal = rand_distr::Normal::new(0.0f32, 1.0).expect("a valid normal");
-    for name in names {
-        let var = &data[name];
-        if name.contains("norm") {
-            continue;
-        }
-        let shape = var.shape().clone();
-        let n = shape.elem_count();
-        let values: Vec<f32> = if name.contains("membership") || name.contains("image") {
-            (0..n).map(|_| rand_distr::Distribution::sample(&normal, &mut rng)).collect()
-        } else {
-            let std = var.as_tensor().flatten_all()?.sqr()?.mean_all()?.to_scalar::<f32>()?.sqrt();
-            let bound = std * 3f32.sqrt();
-            (0..n).map(|_| if bound > 0.0 { rng.random_range(-bound..bound) } else { 0.0 }).collect()
-        };
-        var.set(&Tensor::from_vec(values, shape, var.device())?)?;
-    }
-    Ok(())
+    Ok(groupjoin_nn::train::reseed(varmap, seed, RESEED)?)
 }
 
-/// Trains `varmap`'s model on `train`, calling `validate` after every epoch; resumes from
-/// the newest checkpoint in `run_dir`. Returns the per-epoch `(loss, validation)` log.
+/// Builds a ranker in `varmap`, seeds it from `opts.seed` and trains it on `train`,
+/// calling `validate` after every epoch; resumes from the newest checkpoint in
+/// `opts.run_dir`. Returns the model and the per-epoch records.
 ///
 /// # Errors
 /// I/O errors on the run directory, tensor errors, and the validation's own.
@@ -204,65 +170,31 @@ pub fn train<V>(
     train: &[Sample],
     opts: &TrainOptions,
     mut validate: V,
-) -> Result<Vec<(f64, f64)>>
+) -> Result<(GeoEncoder, Vec<EpochRecord>)>
 where
     V: FnMut(&GeoEncoder, usize) -> Result<f64>,
 {
-    let device = Device::Cpu;
-    let io = |file: &Path, source| RankerError::Io { file: file.to_owned(), source };
-    std::fs::create_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
+    let device = groupjoin_nn::device();
     let model = GeoEncoder::new(cfg, VarBuilder::from_varmap(varmap, DType::F32, &device))?;
     reseed(varmap, opts.seed)?;
-    let mut start = 0;
-    for epoch in (1..=opts.epochs).rev() {
-        let ckpt = opts.run_dir.join(format!("epoch_{epoch}.safetensors"));
-        if ckpt.is_file() {
-            varmap.load(&ckpt)?;
-            start = epoch;
-            eprintln!("resumed from {}", ckpt.display());
-            break;
-        }
-    }
-    let mut opt = AdamW::new(
-        varmap.all_vars(),
-        ParamsAdamW { lr: opts.learning_rate, weight_decay: 1e-4, ..Default::default() },
-    )?;
-    let log_path = opts.run_dir.join("log.jsonl");
-    let mut history = Vec::new();
-    let mut order: Vec<usize> = (0..train.len()).collect();
-    for epoch in (start + 1)..=opts.epochs {
-        let t0 = Instant::now();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed.wrapping_add(epoch as u64));
-        order.shuffle(&mut rng);
-        let progress = (epoch - 1) as f64 / opts.epochs.max(1) as f64;
-        opt.set_learning_rate(opts.learning_rate * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())));
-        let (mut sums, mut batches) = ([0.0f64; 5], 0);
-        for chunk in order.chunks(opts.batch_size) {
+    let history = fit(
+        varmap,
+        train.len(),
+        opts,
+        |chunk| {
             let samples: Vec<&Sample> = chunk.iter().map(|&i| &train[i]).collect();
             let loss = batch_loss(&model, &samples, &device)?;
-            opt.backward_step(&loss.total)?;
-            let total: f32 = loss.total.to_scalar()?;
-            for (s, v) in sums.iter_mut().zip([total, loss.hypothesis, loss.text, loss.topology, loss.listwise]) {
-                *s += f64::from(v);
-            }
-            batches += 1;
-        }
-        let mean = sums.map(|s| s / f64::from(batches.max(1)));
-        let ckpt = opts.run_dir.join(format!("epoch_{epoch}.safetensors"));
-        varmap.save(&ckpt)?;
-        let val = validate(&model, epoch)?;
-        let line = serde_json::json!({
-            "epoch": epoch, "loss": mean[0], "hypothesis": mean[1], "text": mean[2], "topology": mean[3],
-            "listwise": mean[4],
-            "validation": val, "seconds": t0.elapsed().as_secs_f64(),
-        });
-        let mut log =
-            std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(|e| io(&log_path, e))?;
-        writeln!(log, "{line}").map_err(|e| io(&log_path, e))?;
-        eprintln!("{line}");
-        history.push((mean[0], val));
-    }
-    Ok(history)
+            let parts = vec![
+                ("hypothesis", loss.hypothesis),
+                ("text", loss.text),
+                ("topology", loss.topology),
+                ("listwise", loss.listwise),
+            ];
+            Ok(BatchLoss { total: loss.total, parts })
+        },
+        |epoch| validate(&model, epoch),
+    )?;
+    Ok((model, history))
 }
 
 #[cfg(test)]
@@ -271,7 +203,7 @@ mod tests {
     use crate::features::{LandmarkInput, SceneInput, scene_features};
     use groupjoin_geometry::math::Point2;
     use groupjoin_geometry::{Person, Pose2};
-    use rand::RngExt;
+    use rand::{RngExt, SeedableRng};
 
     fn sample(rng: &mut rand_chacha::ChaCha8Rng, cfg: &Config, people: usize, tokens: usize, topology: u32) -> Sample {
         let persons: Vec<Person> = (0..people as u32)

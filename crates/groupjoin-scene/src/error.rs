@@ -85,6 +85,18 @@ pub enum SceneError {
         #[source]
         source: GeometryError,
     },
+    /// The social rules of a scene's truth cannot be built (an audience without its focal
+    /// point, a one-person queue of unknown facing).
+    #[error("{}: {field}: {source}", file.display())]
+    Rules {
+        /// The scene file (or the scene's name).
+        file: PathBuf,
+        /// The field at fault: `truth.focal`, `truth.group`.
+        field: &'static str,
+        /// Why.
+        #[source]
+        source: groupjoin_social::SocialError,
+    },
 }
 
 /// `Result` with [`SceneError`].

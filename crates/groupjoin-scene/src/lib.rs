@@ -26,6 +26,7 @@ mod error;
 mod load;
 mod result;
 mod scene;
+mod truth;
 
 pub use error::{FieldError, Result, SceneError};
 pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene};

@@ -8,6 +8,7 @@ use groupjoin_geometry::{Camera, Intrinsics, Mount, Obstacle, PersonId, Pose2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::FieldError;
+pub use groupjoin_social::Topology;
 
 /// The schema string of a scene file.
 pub const SCENE_SCHEMA: &str = "groupjoin.scene/1";
@@ -183,38 +184,6 @@ impl CameraSpec {
     /// The validated camera.
     pub fn to_camera(&self) -> groupjoin_geometry::Result<Camera> {
         Camera::try_new(self.intrinsics(), self.mount)
-    }
-}
-
-/// The three attention topologies of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Topology {
-    /// Sequential attention: a queue.
-    Queue,
-    /// Mutual attention: a conversation.
-    Conversation,
-    /// Directed shared attention: an audience.
-    Audience,
-}
-
-impl Topology {
-    /// All topologies, in a fixed order.
-    pub const ALL: [Topology; 3] = [Topology::Queue, Topology::Conversation, Topology::Audience];
-
-    /// The lowercase name used in files.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Self::Queue => "queue",
-            Self::Conversation => "conversation",
-            Self::Audience => "audience",
-        }
-    }
-}
-
-impl std::fmt::Display for Topology {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
     }
 }
 

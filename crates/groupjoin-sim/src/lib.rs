@@ -31,7 +31,6 @@ pub mod language;
 use std::f64::consts::PI;
 use std::path::Path;
 
-use groupjoin_eval::validity::Judge;
 use groupjoin_geometry::math::{Point2, heading_of};
 use groupjoin_geometry::{Obstacle, Pose2};
 use groupjoin_scene::{Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth, XY};
@@ -276,15 +275,55 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
     let centre = target.centroid();
     let mut draft =
         Draft { groups: vec![(target, kind)], bystanders: Vec::new(), obstacles: Vec::new(), specs: Vec::new() };
-    let landmark_obstacle = |outline: &[Point2]| Obstacle::polygon(outline.to_vec()).ok();
     if !formation_fits(&draft, 0) {
         return None;
     }
+    add_distractors(rng, params, &mut draft, centre);
+    if draft.groups.len() < 1 + params.min_distractors {
+        return None;
+    }
+    for (f, _) in &draft.groups {
+        draft.obstacles.push(Obstacle::polygon(f.landmark.clone()).ok()?);
+        draft.specs.push(ObstacleSpec::Polygon(f.landmark.iter().map(|p| [p.x, p.y]).collect()));
+    }
+    if !(0..draft.groups.len()).all(|g| formation_fits(&draft, g)) {
+        return None;
+    }
+    let joiner = draft.groups[0].0.joiner;
+    add_bystanders(rng, params, &mut draft, centre, &joiner);
+    add_obstacles(rng, params, &mut draft, centre, &joiner)?;
+    add_noise(rng, params, &mut draft)?;
+    let robot = place_robot(rng, params, &draft, centre)?;
+    let (people, group_ids, groups) = assign_ids(rng, &draft);
+    let (instruction, cues, cue) = instruct(rng, params, topology, &draft, &groups, &robot);
+    let mut scene = Scene::new(name, instruction, robot, people);
+    scene.obstacles = draft.specs.clone();
+    scene.landmarks = draft
+        .groups
+        .iter()
+        .map(|(f, k)| Landmark { label: k.label.to_owned(), polygon: f.landmark.iter().map(|p| [p.x, p.y]).collect() })
+        .collect();
+    scene.truth = Some(Truth {
+        group: group_ids.clone(),
+        topology,
+        queue_head: (topology == Topology::Queue).then(|| group_ids[0]),
+        focal: draft.groups[0].0.focal.map(|f| XY { x: f.x, y: f.y }),
+        joiner: Some(PoseSpec { x: joiner.x, y: joiner.y, yaw: joiner.yaw }),
+    });
+    if scene.validate().is_err() {
+        return None;
+    }
+    let judge = scene.judge().ok()?;
+    judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue })
+}
 
+/// Distractor groups 4.5 to 8 m from the target, each at a landmark of its own, clear of
+/// everyone placed so far.
+fn add_distractors<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut Draft, centre: Point2) {
     let wanted = rng.random_range(params.min_distractors..=params.max_distractors);
     for _ in 0..wanted {
         for _ in 0..20 {
-            let t = Topology::ALL[rng.random_range(0..3)];
+            let t = Topology::ALL[rng.random_range(0..Topology::COUNT)];
             let k = language::pick(rng, language::landmarks(t));
             if draft.groups.iter().any(|(_, used)| used.label == k.label) {
                 continue;
@@ -306,18 +345,11 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
             }
         }
     }
-    if draft.groups.len() < 1 + params.min_distractors {
-        return None;
-    }
-    for (f, _) in &draft.groups {
-        draft.obstacles.push(landmark_obstacle(&f.landmark)?);
-        draft.specs.push(ObstacleSpec::Polygon(f.landmark.iter().map(|p| [p.x, p.y]).collect()));
-    }
-    if !(0..draft.groups.len()).all(|g| formation_fits(&draft, g)) {
-        return None;
-    }
+}
 
-    let joiner = draft.groups[0].0.joiner;
+/// Bystanders 1.5 to 7 m from the target, clear of people, obstacles and the joining
+/// spot.
+fn add_bystanders<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut Draft, centre: Point2, joiner: &Pose2) {
     for _ in 0..rng.random_range(0..=params.max_bystanders) {
         for _ in 0..20 {
             let p = centre + random_offset(rng, 1.5, 7.0);
@@ -330,6 +362,17 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
             }
         }
     }
+}
+
+/// Clutter: circles and rectangles 1.5 to 6 m from the target that leave the people and
+/// the joining spot free.
+fn add_obstacles<R: Rng + ?Sized>(
+    rng: &mut R,
+    params: &SimParams,
+    draft: &mut Draft,
+    centre: Point2,
+    joiner: &Pose2,
+) -> Option<()> {
     for _ in 0..rng.random_range(0..=params.max_obstacles) {
         for _ in 0..20 {
             let c = centre + random_offset(rng, 1.5, 6.0);
@@ -354,8 +397,11 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
             }
         }
     }
+    Some(())
+}
 
-    // Noise on everyone the robot observes; the joiner is where a person would stand.
+/// Noise on everyone the robot observes; the joiner is where a person would stand.
+fn add_noise<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut Draft) -> Option<()> {
     let pos_noise = Normal::new(0.0, params.position_noise).ok()?;
     let yaw_noise = Normal::new(0.0, params.yaw_noise).ok()?;
     let jitter = |(p, yaw): (Point2, f64), rng: &mut R| {
@@ -369,53 +415,46 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
     for b in draft.bystanders.iter_mut() {
         *b = jitter(*b, rng);
     }
+    Some(())
+}
 
-    // The robot: a few metres from what it looks at, in free space.
+/// The robot: 3 to 6 m from what it looks at (the target, or the middle of all groups),
+/// in free space, facing it within 0.3 rad.
+fn place_robot<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &Draft, target: Point2) -> Option<RobotSpec> {
     let centre = match params.robot_view {
-        RobotView::Target => centre,
+        RobotView::Target => target,
         RobotView::Scene => {
             let sum = draft.groups.iter().fold(Point2::origin(), |acc, (f, _)| acc + f.centroid().coords);
             Point2::from(sum.coords / draft.groups.len() as f64)
         }
     };
-    let mut robot = None;
     for _ in 0..30 {
         let p = centre + random_offset(rng, 3.0, 6.0);
         if draft.clear_of_people(&p, 0.8) && draft.clear_of_obstacles(&p, params.robot_radius + 0.1) {
             let yaw = heading_of(&(centre - p)).unwrap_or(0.0) + rng.random_range(-0.3..0.3);
-            robot = Some(RobotSpec {
+            return Some(RobotSpec {
                 x: p.x,
                 y: p.y,
                 yaw: groupjoin_geometry::math::normalize_angle(yaw),
                 radius: params.robot_radius,
             });
-            break;
         }
     }
-    let robot = robot?;
+    None
+}
 
-    // Ids: a random permutation, so the target is not always 0..n.
+/// Ids as a random permutation, so that the target is not always `0..n`: the people
+/// sorted by id, the target's ids in member order, and every group.
+fn assign_ids<R: Rng + ?Sized>(rng: &mut R, draft: &Draft) -> (Vec<PersonSpec>, Vec<u32>, Vec<SimGroup>) {
     let total = draft.people().count();
     let mut ids: Vec<u32> = (0..total as u32).collect();
     ids.shuffle(rng);
     let mut people = Vec::with_capacity(total);
-    let mut group_ids = Vec::new();
-    let mut next = 0;
-    for (g, (f, _)) in draft.groups.iter().enumerate() {
-        for m in &f.members {
-            if g == 0 {
-                group_ids.push(ids[next]);
-            }
-            people.push(person(ids[next], *m));
-            next += 1;
-        }
-    }
-    for b in &draft.bystanders {
-        people.push(person(ids[next], *b));
-        next += 1;
+    let members = draft.groups.iter().flat_map(|(f, _)| f.members.iter());
+    for (id, m) in ids.iter().zip(members.chain(draft.bystanders.iter())) {
+        people.push(person(*id, *m));
     }
     people.sort_by_key(|p| p.id);
-
     let mut groups = Vec::with_capacity(draft.groups.len());
     let mut next = 0;
     for (f, k) in &draft.groups {
@@ -423,8 +462,21 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         next += f.members.len();
         groups.push(SimGroup { members, topology: f.topology, kind: k });
     }
-    let (target, kind) = &draft.groups[0];
-    let (instruction, cues, cue) = match params.instructions {
+    let group_ids = groups[0].members.clone();
+    (people, group_ids, groups)
+}
+
+/// The instruction, every cue that singles the target out, and the cue it uses.
+fn instruct<R: Rng + ?Sized>(
+    rng: &mut R,
+    params: &SimParams,
+    topology: Topology,
+    draft: &Draft,
+    groups: &[SimGroup],
+    robot: &RobotSpec,
+) -> (String, Vec<language::Cue>, language::Cue) {
+    let kind = draft.groups[0].1;
+    match params.instructions {
         Instructions::Landmark => {
             (language::instruction(rng, topology, kind), vec![language::Cue::Landmark], language::Cue::Landmark)
         }
@@ -433,7 +485,7 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
             let views: Vec<language::GroupView> = draft
                 .groups
                 .iter()
-                .zip(&groups)
+                .zip(groups)
                 .map(|((f, k), g)| {
                     let local = eye.inverse_transform_point(&f.centroid());
                     language::GroupView {
@@ -449,26 +501,7 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
             let cue = *language::pick(rng, &cues);
             (language::referring(rng, &views, cue), cues, cue)
         }
-    };
-    let mut scene = Scene::new(name, instruction, robot, people);
-    scene.obstacles = draft.specs.clone();
-    scene.landmarks = draft
-        .groups
-        .iter()
-        .map(|(f, k)| Landmark { label: k.label.to_owned(), polygon: f.landmark.iter().map(|p| [p.x, p.y]).collect() })
-        .collect();
-    scene.truth = Some(Truth {
-        group: group_ids.clone(),
-        topology,
-        queue_head: (topology == Topology::Queue).then(|| group_ids[0]),
-        focal: target.focal.map(|f| XY { x: f.x, y: f.y }),
-        joiner: Some(PoseSpec { x: joiner.x, y: joiner.y, yaw: joiner.yaw }),
-    });
-    if scene.validate().is_err() {
-        return None;
     }
-    let judge = Judge::from_scene(&scene).ok()?;
-    judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue })
 }
 
 /// True when the members of group `g` stay clear of every obstacle and landmark.
@@ -540,7 +573,7 @@ pub fn queue_as_audience<R: Rng + ?Sized>(scene: &Scene, rng: &mut R) -> Option<
     t.queue_head = None;
     t.focal = Some(XY { x: focal.x, y: focal.y });
     let joiner = t.joiner?;
-    let judge = Judge::from_scene(&out).ok()?;
+    let judge = out.judge().ok()?;
     judge
         .judge(&Pose2::new(joiner.x, joiner.y, judge.target_heading(&Point2::new(joiner.x, joiner.y))))
         .pose()

@@ -1,7 +1,6 @@
 //! The simulator's guarantees: reproducible, valid scenes with a valid joiner, all three
 //! topologies, instructions that name a landmark of the scene.
 
-use groupjoin_eval::validity::Judge;
 use groupjoin_geometry::Pose2;
 use groupjoin_scene::{LoadedScene, Topology};
 use groupjoin_sim::{SimParams, scene_at, write_dataset};
@@ -17,7 +16,7 @@ fn scenes_are_reproducible_valid_and_joinable() {
         let truth = a.truth.as_ref().unwrap();
         seen.insert(truth.topology);
         let j = truth.joiner.unwrap();
-        let judge = Judge::from_scene(&a).unwrap();
+        let judge = a.judge().unwrap();
         assert!(judge.judge(&Pose2::new(j.x, j.y, j.yaw)).pose(), "scene {i}: the joiner is not a valid pose");
         let target_landmark = a.landmarks.first().unwrap();
         assert!(a.instruction.contains(&target_landmark.label), "{}: {}", a.instruction, target_landmark.label);

@@ -26,7 +26,11 @@
 //! ## Limitations
 //! English only; inputs longer than 256 word pieces are truncated, as the original does.
 
+mod cache;
+
 use std::path::{Path, PathBuf};
+
+pub use cache::{DEFAULT_CAPACITY, EmbeddingCache};
 
 use candle_core::{DType, Device, IndexOp, Tensor};
 use candle_nn::VarBuilder;
@@ -42,27 +46,25 @@ pub const MAX_TOKENS: usize = 256;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TextError {
-    /// A model file could not be read.
+    /// A model file is missing or malformed (`config.json`, `model.safetensors`).
+    #[error(transparent)]
+    Model(#[from] groupjoin_nn::NnError),
+    /// `tokenizer.json` could not be read.
     #[error("{}: {source}", file.display())]
-    Io {
+    TokenizerFile {
         /// The file.
         file: PathBuf,
-        /// The I/O error.
+        /// The tokenizer's error.
         #[source]
-        source: std::io::Error,
+        source: tokenizers::Error,
     },
-    /// `config.json` is not a BERT configuration.
-    #[error("{}: {source}", file.display())]
-    Config {
-        /// The file.
-        file: PathBuf,
-        /// The parser's error.
+    /// The tokenizer failed on an input.
+    #[error("tokenizer: {source}")]
+    Tokenizer {
+        /// The tokenizer's error.
         #[source]
-        source: serde_json::Error,
+        source: tokenizers::Error,
     },
-    /// The tokenizer could not be loaded or failed on an input.
-    #[error("tokenizer: {0}")]
-    Tokenizer(String),
     /// A tensor operation failed (a weight missing or of the wrong shape, typically).
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
@@ -110,22 +112,20 @@ impl TextEncoder {
     /// As [`TextEncoder::from_dir`], on a given device.
     pub fn from_dir_on(dir: impl AsRef<Path>, device: &Device) -> Result<Self> {
         let dir = dir.as_ref();
-        let read = |name: &str| {
-            let file = dir.join(name);
-            std::fs::read(&file).map_err(|source| TextError::Io { file, source })
-        };
-        let config_file = dir.join("config.json");
-        let config: Config = serde_json::from_slice(&read("config.json")?)
-            .map_err(|source| TextError::Config { file: config_file, source })?;
+        let config: Config = groupjoin_nn::dir::read_config(dir)?;
+        let file = dir.join(groupjoin_nn::dir::WEIGHTS_FILE);
         // Read into memory rather than mmap: no unsafe, and the file is small.
-        let vb = VarBuilder::from_buffered_safetensors(read("model.safetensors")?, DType::F32, device)?;
+        let bytes = std::fs::read(&file).map_err(|source| groupjoin_nn::NnError::Io { file: file.clone(), source })?;
+        let vb = VarBuilder::from_buffered_safetensors(bytes, DType::F32, device)
+            .map_err(|source| groupjoin_nn::NnError::Weights { file, source })?;
         let model = BertModel::load(vb, &config)?;
+        let file = dir.join("tokenizer.json");
         let mut tokenizer =
-            Tokenizer::from_bytes(read("tokenizer.json")?).map_err(|e| TextError::Tokenizer(e.to_string()))?;
+            Tokenizer::from_file(&file).map_err(|source| TextError::TokenizerFile { file: file.clone(), source })?;
         tokenizer.with_padding(Some(PaddingParams { strategy: PaddingStrategy::BatchLongest, ..Default::default() }));
         tokenizer
             .with_truncation(Some(TruncationParams { max_length: MAX_TOKENS, ..Default::default() }))
-            .map_err(|e| TextError::Tokenizer(e.to_string()))?;
+            .map_err(|source| TextError::TokenizerFile { file, source })?;
         Ok(Self { model: BertModelDebug(model), tokenizer, device: device.clone() })
     }
 
@@ -147,7 +147,7 @@ impl TextEncoder {
             return Err(TextError::Empty);
         }
         let encodings =
-            self.tokenizer.encode_batch(texts.to_vec(), true).map_err(|e| TextError::Tokenizer(e.to_string()))?;
+            self.tokenizer.encode_batch(texts.to_vec(), true).map_err(|source| TextError::Tokenizer { source })?;
         let rows = encodings.len();
         let len = encodings.iter().map(|e| e.get_ids().len()).max().unwrap_or(0);
         let flat = |f: &dyn Fn(&tokenizers::Encoding) -> &[u32]| -> Vec<u32> {

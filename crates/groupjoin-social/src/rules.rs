@@ -1,15 +1,15 @@
 //! Joining-pose validity, exactly as `metrics.md` writes the rules (the paper's section
 //! "Experiments": position, orientation and pose validity per topology).
 //!
-//! A [`Judge`] is built once per scene from its truth and answers [`Verdict`]s for
-//! candidate poses. Bounds are inclusive (`0.5 <= d <= 1.2`, "at most 60", "within
+//! A [`Judge`] is built once per [`JoinContext`] and answers [`Verdict`]s for candidate
+//! poses. Bounds are inclusive (`0.5 <= d <= 1.2`, "at most 60", "within
 //! 30"); distances in metres, angles in degrees, as in `metrics.md`.
 
-use groupjoin_geometry::math::{Point2, Vector2, angle_between, facing, heading_of};
+use groupjoin_geometry::math::{Point2, Vector2, angle_between, heading_of};
 use groupjoin_geometry::{Obstacle, Pose2};
-use groupjoin_scene::{Scene, Topology};
 
-use crate::error::{EvalError, Result};
+use crate::group::{centroid, mean_radius, queue_direction, segment_distance};
+use crate::{JoinContext, Result, SocialError, Topology};
 
 /// Minimum clearance from every person.
 pub const PERSON_CLEARANCE: f64 = 0.4;
@@ -93,73 +93,39 @@ pub struct Judge {
 }
 
 impl Judge {
-    /// Builds the judge of a scene from its truth. Every person needs a position (an
-    /// RGB-D scene's people must be placed first; see [`Judge::with_positions`]).
+    /// The rules of a context.
     ///
     /// # Errors
-    /// [`EvalError::Invalid`] naming the field when the scene has no truth, a member has
-    /// no position, or a one-person queue's head has no facing.
-    pub fn from_scene(scene: &Scene) -> Result<Self> {
-        let mut positions = Vec::with_capacity(scene.people.len());
-        for (i, p) in scene.people.iter().enumerate() {
-            let pos = p.position().ok_or_else(|| invalid(scene, format!("people[{i}]"), "has no position"))?;
-            positions.push((p.id, pos, p.yaw));
+    /// [`SocialError::EmptyGroup`], [`SocialError::QueueDirection`] (a one-person queue
+    /// of unknown facing), [`SocialError::MissingFocal`] (an audience without its focal
+    /// point), [`SocialError::NotFinite`] naming the value.
+    pub fn new(ctx: &JoinContext) -> Result<Self> {
+        check_finite(ctx)?;
+        let group = &ctx.group;
+        let members = group.positions();
+        if members.is_empty() {
+            return Err(SocialError::EmptyGroup);
         }
-        Self::with_positions(scene, &positions)
-    }
-
-    /// Builds the judge from the scene's truth, obstacles and robot, with the people at
-    /// the given `(id, position, yaw)`.
-    pub fn with_positions(scene: &Scene, people: &[(u32, Point2, Option<f64>)]) -> Result<Self> {
-        let truth = scene.truth.as_ref().ok_or_else(|| invalid(scene, "truth".into(), "is missing"))?;
-        let lookup = |id: u32| people.iter().find(|p| p.0 == id);
-        let mut members = Vec::with_capacity(truth.group.len());
-        for (i, id) in truth.group.iter().enumerate() {
-            let p = lookup(*id).ok_or_else(|| invalid(scene, format!("truth.group[{i}]"), "has no position"))?;
-            members.push(p.1);
-        }
-        let shape = match truth.topology {
-            Topology::Queue => {
-                let tail = *members.last().expect("truth.group is non-empty");
-                let dir = if members.len() >= 2 {
-                    let ahead = members[members.len() - 2];
-                    (ahead - tail).try_normalize(1e-12)
-                } else {
-                    lookup(truth.group[0]).and_then(|p| p.2).map(facing)
-                };
-                let dir = dir.ok_or_else(|| {
-                    invalid(
-                        scene,
-                        "truth.group".into(),
-                        "the queue direction is undefined (one member of unknown facing, or coincident members)",
-                    )
-                })?;
-                Shape::Queue { tail, dir }
-            }
+        let shape = match group.topology {
+            Topology::Queue => Shape::Queue {
+                tail: *members.last().expect("checked non-empty"),
+                dir: queue_direction(&group.members).ok_or(SocialError::QueueDirection)?,
+            },
             Topology::Conversation => {
-                let centroid = centroid(&members);
-                let radius = members.iter().map(|m| (m - centroid).norm()).sum::<f64>() / members.len() as f64;
-                Shape::Conversation { centroid, radius }
+                Shape::Conversation { centroid: centroid(&members), radius: mean_radius(&members) }
             }
             Topology::Audience => {
-                let f = truth.focal.ok_or_else(|| invalid(scene, "truth.focal".into(), "is missing"))?;
-                let focal = Point2::new(f.x, f.y);
+                let focal = group.focal.ok_or(SocialError::MissingFocal)?;
                 let r1 = members.iter().map(|m| (m - focal).norm()).fold(f64::INFINITY, f64::min);
                 Shape::Audience { focal, r1 }
             }
         };
-        let obstacles = scene
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(i, o)| o.to_obstacle().map_err(|e| invalid(scene, format!("obstacles[{i}]"), &e.to_string())))
-            .collect::<Result<Vec<_>>>()?;
         Ok(Self {
-            topology: truth.topology,
+            topology: group.topology,
+            people: members.iter().copied().chain(ctx.others.iter().map(|o| o.position)).collect(),
             members,
-            people: people.iter().map(|p| p.1).collect(),
-            obstacles,
-            robot_radius: scene.robot.radius,
+            obstacles: ctx.obstacles.clone(),
+            robot_radius: ctx.robot_radius,
             shape,
         })
     }
@@ -252,20 +218,21 @@ impl Judge {
     }
 }
 
-fn invalid(scene: &Scene, field: String, reason: &str) -> EvalError {
-    EvalError::Invalid { file: scene.name.clone().into(), field, reason: reason.to_owned() }
-}
-
-/// The mean of points.
-pub fn centroid(points: &[Point2]) -> Point2 {
-    let n = points.len().max(1) as f64;
-    Point2::new(points.iter().map(|p| p.x).sum::<f64>() / n, points.iter().map(|p| p.y).sum::<f64>() / n)
-}
-
-/// Distance from `p` to the segment `a -> b`.
-pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + ab * t)).norm()
+fn check_finite(ctx: &JoinContext) -> Result<()> {
+    let bad = |what: String| Err(SocialError::NotFinite { what });
+    for (i, m) in ctx.group.members.iter().enumerate() {
+        if !(m.position.x.is_finite() && m.position.y.is_finite() && m.yaw.is_none_or(f64::is_finite)) {
+            return bad(format!("members[{i}]"));
+        }
+    }
+    if let Some(i) = ctx.others.iter().position(|p| !(p.position.x.is_finite() && p.position.y.is_finite())) {
+        return bad(format!("others[{i}]"));
+    }
+    if ctx.group.focal.is_some_and(|f| !(f.x.is_finite() && f.y.is_finite())) {
+        return bad("focal".into());
+    }
+    if !(ctx.robot_radius.is_finite() && ctx.robot_radius >= 0.0) {
+        return bad("robot_radius".into());
+    }
+    Ok(())
 }

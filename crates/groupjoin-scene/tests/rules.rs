@@ -1,10 +1,11 @@
-//! Every validity rule of `metrics.md` at its edges, table-driven.
+//! Every validity rule of `metrics.md` at its edges, table-driven, through the scene
+//! format's one conversion of truth into rules (`Scene::judge`).
 
 use std::f64::consts::PI;
 
-use groupjoin_eval::validity::{Judge, Rule};
 use groupjoin_geometry::Pose2;
 use groupjoin_scene::Scene;
+use groupjoin_social::{Judge, Rule};
 use serde_json::{Value, json};
 
 fn scene(people: Value, truth: Value, obstacles: Value) -> Scene {
@@ -23,7 +24,7 @@ fn queue(obstacles: Value) -> Judge {
         {"id": 0, "x": 0.0, "y": 0.0, "yaw": 0.0}, {"id": 1, "x": -0.8, "y": 0.0, "yaw": 0.0},
         {"id": 2, "x": -1.6, "y": 0.0, "yaw": 0.0}, {"id": 9, "x": -2.4, "y": 1.2, "yaw": 0.0}]);
     let truth = json!({"group": [0, 1, 2], "topology": "queue", "queue_head": 0});
-    Judge::from_scene(&scene(people, truth, obstacles)).unwrap()
+    scene(people, truth, obstacles).judge().unwrap()
 }
 
 /// Conversation of four on the unit circle at 0, 90, 180, 270 degrees: c = 0, R = 1.
@@ -35,7 +36,7 @@ fn conversation() -> Judge {
         })
         .collect();
     let truth = json!({"group": [0, 1, 2, 3], "topology": "conversation"});
-    Judge::from_scene(&scene(Value::Array(people), truth, json!([]))).unwrap()
+    scene(Value::Array(people), truth, json!([])).judge().unwrap()
 }
 
 /// Audience facing f = 0: a first row at radius 2 (-20, 0, 20 degrees) and one viewer
@@ -51,7 +52,7 @@ fn audience() -> Judge {
         .collect();
     people.push(json!({"id": 3, "x": 3.0, "y": 0.0, "yaw": PI}));
     let truth = json!({"group": [0, 1, 2, 3], "topology": "audience", "focal": {"x": 0.0, "y": 0.0}});
-    Judge::from_scene(&scene(Value::Array(people), truth, json!([]))).unwrap()
+    scene(Value::Array(people), truth, json!([])).judge().unwrap()
 }
 
 /// A pose at polar (r, degrees) from `origin`, heading `yaw_deg`.
@@ -129,9 +130,9 @@ fn obstacles_need_the_robot_radius_of_clearance() {
 fn a_queue_of_one_uses_the_heads_facing() {
     let people = json!([{"id": 0, "x": 0.0, "y": 0.0, "yaw": PI / 2.0}]);
     let s = scene(people, json!({"group": [0], "topology": "queue", "queue_head": 0}), json!([]));
-    let j = Judge::from_scene(&s).unwrap();
+    let j = s.judge().unwrap();
     assert!(j.judge(&Pose2::new(0.0, -0.8, PI / 2.0)).pose());
     assert!(!j.judge(&Pose2::new(0.0, 0.8, PI / 2.0)).pose());
     let unknown = scene(json!([{"id": 0, "x": 0.0, "y": 0.0}]), json!({"group": [0], "topology": "queue"}), json!([]));
-    assert!(Judge::from_scene(&unknown).is_err(), "no direction for a one-person queue of unknown facing");
+    assert!(unknown.judge().is_err(), "no direction for a one-person queue of unknown facing");
 }

@@ -1,0 +1,232 @@
+//! `groupjoin train goal|ranker|regression`: the data from `groupjoin-data`, the loops
+//! from the model crates (on `groupjoin-nn`), written as a model directory.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use groupjoin::goal::{Config as GoalConfig, GoalModel};
+use groupjoin::ranker::{Config as RankerConfig, Ranker};
+use groupjoin::scene::Scene;
+use groupjoin::text::TextEncoder;
+use groupjoin_data::goal::{GoalValidation, embed_instructions, goal_samples, with_twins};
+use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes, samples, training_scenes};
+use groupjoin_nn::train::{EpochRecord, TrainOptions};
+
+use crate::{load_dir, weights_or};
+
+#[derive(clap::Subcommand, Debug)]
+pub(crate) enum TrainCommand {
+    /// Train the goal decoder on simulated scenes (energy target: signed distance to the
+    /// region the validity rules accept; see groupjoin-data's goal module). Checkpoints and
+    /// log.jsonl go to --run; a rerun resumes from the newest checkpoint. The final weights
+    /// are written to --out.
+    Goal(TrainGoalArgs),
+    /// Train the GeoEncoder ranker on simulated grounding scenes (one to three distractor
+    /// groups, the robot looking at the whole scene, instructions by landmark, topology,
+    /// side, distance or size), generated in memory from --seed. Checkpoints and log.jsonl
+    /// go to --run; a rerun resumes from the newest checkpoint. The final weights are
+    /// written to --out.
+    Ranker(TrainRankerArgs),
+    /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
+    /// training set) and write its weights.
+    Regression {
+        /// Directory of training scenes.
+        #[arg(long)]
+        data: PathBuf,
+        /// Output directory [default: WEIGHTS/regression].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Ridge penalty.
+        #[arg(long, default_value_t = 1e-3)]
+        ridge: f64,
+    },
+}
+
+/// What every training run shares; the defaults are each model's.
+#[derive(clap::Args, Debug)]
+pub(crate) struct RunArgs {
+    /// Epochs [default: goal 12, ranker 8].
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Mini-batch size, samples or scenes [default: goal 32, ranker 16].
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Peak learning rate [default: goal 2e-3, ranker 1e-3].
+    #[arg(long)]
+    lr: Option<f64>,
+    /// Run directory for checkpoints and the log [default: runs/goal or runs/ranker].
+    #[arg(long)]
+    run: Option<PathBuf>,
+    /// Where the final weights go [default: WEIGHTS/goal or WEIGHTS/ranker].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The text encoder [default: WEIGHTS/text-encoder].
+    #[arg(long)]
+    text: Option<PathBuf>,
+}
+
+/// A model's defaults for [`RunArgs`].
+struct RunDefaults {
+    epochs: usize,
+    batch: usize,
+    lr: f64,
+    run: &'static str,
+}
+
+const GOAL_RUN: RunDefaults = RunDefaults { epochs: 12, batch: 32, lr: 2e-3, run: "runs/goal" };
+const RANKER_RUN: RunDefaults = RunDefaults { epochs: 8, batch: 16, lr: 1e-3, run: "runs/ranker" };
+
+impl RunArgs {
+    fn options(&self, seed: u64, d: &RunDefaults) -> TrainOptions {
+        TrainOptions {
+            epochs: self.epochs.unwrap_or(d.epochs),
+            batch_size: self.batch.unwrap_or(d.batch),
+            learning_rate: self.lr.unwrap_or(d.lr),
+            seed,
+            ..TrainOptions::new(self.run.clone().unwrap_or_else(|| PathBuf::from(d.run)))
+        }
+    }
+    fn text(&self) -> PathBuf {
+        weights_or(self.text.as_deref(), "text-encoder")
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct TrainGoalArgs {
+    /// Training scenes.
+    #[arg(long)]
+    train: PathBuf,
+    /// Validation scenes (the first --val-count are scored after every epoch).
+    #[arg(long)]
+    val: PathBuf,
+    /// Validation scenes scored per epoch.
+    #[arg(long, default_value_t = 300)]
+    val_count: usize,
+    /// Use only the first N training scenes.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Seed (initialisation, twins and shuffling).
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct TrainRankerArgs {
+    /// Training grounding scenes.
+    #[arg(long, default_value_t = 7000)]
+    count: usize,
+    /// Seed of the training grounding scenes.
+    #[arg(long, default_value_t = 11)]
+    seed: u64,
+    /// Also the first N scenes of the goal decoder's training set (`simulate --seed 1`).
+    #[arg(long, default_value_t = 2000)]
+    goal_scenes: usize,
+    /// Seed of the validation scenes scored after every epoch.
+    #[arg(long, default_value_t = 12)]
+    val_seed: u64,
+    /// Validation scenes.
+    #[arg(long, default_value_t = 300)]
+    val_count: usize,
+    /// Seed of the initialisation, negatives and shuffling.
+    #[arg(long, default_value_t = 7)]
+    train_seed: u64,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+pub(crate) fn run(command: TrainCommand) -> anyhow::Result<ExitCode> {
+    match command {
+        TrainCommand::Goal(args) => train_goal(&args),
+        TrainCommand::Ranker(args) => train_ranker(&args),
+        TrainCommand::Regression { data, out, ridge } => {
+            train_regression(&data, &weights_or(out.as_deref(), "regression"), ridge)
+        }
+    }
+}
+
+fn report(history: &[EpochRecord], t0: std::time::Instant, figure: &str, out: &Path) {
+    let last = history.last();
+    eprintln!(
+        "trained {} epochs in {:.1} min; last loss {:.4}, {figure} {:.4}; wrote {}",
+        history.len(),
+        t0.elapsed().as_secs_f64() / 60.0,
+        last.map_or(f64::NAN, |h| h.loss),
+        last.map_or(f64::NAN, |h| h.validation),
+        out.display()
+    );
+}
+
+fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
+    let t0 = std::time::Instant::now();
+    let mut train_scenes = load_dir(&args.train)?;
+    if let Some(n) = args.limit {
+        train_scenes.truncate(n);
+    }
+    let (train_scenes, twins) = with_twins(train_scenes, args.seed);
+    eprintln!("{} training scenes, of which {twins} queue-as-audience twins", train_scenes.len());
+    let val_scenes: Vec<Scene> = load_dir(&args.val)?.into_iter().take(args.val_count).collect();
+    let encoder = TextEncoder::from_dir(args.run.text())?;
+    let embeddings = embed_instructions(&encoder, train_scenes.iter().chain(&val_scenes))?;
+    eprintln!("embedded {} instructions in {:.1} s", embeddings.len(), t0.elapsed().as_secs_f64());
+    let cfg = GoalConfig::default();
+    let samples = goal_samples(&train_scenes, &embeddings, &cfg)?;
+    let validation = GoalValidation::new(&val_scenes, &embeddings, &cfg)?;
+    eprintln!("built {} samples in {:.1} s", samples.len(), t0.elapsed().as_secs_f64());
+    let mut varmap = groupjoin::goal::candle_nn::VarMap::new();
+    let opts = args.run.options(args.seed, &GOAL_RUN);
+    let (_, history) =
+        groupjoin::goal::train::train(&cfg, &mut varmap, &samples, &opts, |model, _| validation.score(model))?;
+    let out = weights_or(args.run.out.as_deref(), "goal");
+    groupjoin_nn::dir::save(&out, &cfg, &varmap)?;
+    GoalModel::from_dir(&out)?;
+    report(&history, t0, "validation %", &out);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
+    let t0 = std::time::Instant::now();
+    let encoder = TextEncoder::from_dir(args.run.text())?;
+    let cfg = RankerConfig::default();
+    let labels = Labels::new(&encoder);
+    let sims = training_scenes(args.count, args.seed, args.goal_scenes)?;
+    let train = samples(&sims, &labels, &cfg, args.train_seed)?;
+    let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
+    eprintln!("built {} samples ({rows} hypotheses) in {:.1} s", train.len(), t0.elapsed().as_secs_f64());
+    let val = grounding_scenes(args.val_seed, args.val_count, "ground_val_")?;
+    let val_texts = encode_all(&encoder, &val.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
+    let val_prep = val.iter().map(|s| Prepared::new(s, &labels, &cfg)).collect::<Result<Vec<_>, _>>()?;
+    let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
+    let opts = args.run.options(args.train_seed, &RANKER_RUN);
+    let (_, history) = groupjoin::ranker::train::train(&cfg, &mut varmap, &train, &opts, |model, _| {
+        let mut tally = groupjoin::eval::grounding::GroundingTally::default();
+        for ((sim, prep), text) in val.iter().zip(&val_prep).zip(&val_texts) {
+            let ranking = prep.rank(model, text)?;
+            let truth = &sim.scene.truth.as_ref().expect("simulated scenes have truth").group;
+            tally.add(&prep.candidates[ranking.best], truth, &prep.candidates, None);
+        }
+        Ok(tally.prf().2)
+    })?;
+    let out = weights_or(args.run.out.as_deref(), "ranker");
+    groupjoin_nn::dir::save(&out, &cfg, &varmap)?;
+    Ranker::from_dir(&out)?;
+    report(&history, t0, "validation F1", &out);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn train_regression(data: &Path, out: &Path, ridge: f64) -> anyhow::Result<ExitCode> {
+    let scenes = load_dir(data)?;
+    let examples: Vec<_> = scenes
+        .iter()
+        .filter_map(|s| {
+            let j = s.truth.as_ref()?.joiner?;
+            Some((s.join_context().ok()?, groupjoin::geometry::Pose2::new(j.x, j.y, j.yaw)))
+        })
+        .collect();
+    let model = groupjoin::goal::regression::Regression::fit(&examples, ridge);
+    model.save(out)?;
+    let sizes: Vec<usize> = model.models.iter().map(|(n, _)| *n).collect();
+    eprintln!("fitted sizes {sizes:?} on {} examples; wrote {}", examples.len(), out.display());
+    Ok(ExitCode::SUCCESS)
+}

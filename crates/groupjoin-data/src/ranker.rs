@@ -1,0 +1,234 @@
+//! Training and evaluation data of the ranker (the paper's section "Hypothesis
+//! Ranking"): simulated multi-group scenes, each with its true group first, up to
+//! [`SPECTRAL_NEGATIVES`] spectral candidates and [`PERTURBED_NEGATIVES`] perturbed
+//! copies of the truth ([`crate::negatives`]), and an instruction that describes another
+//! group for the text-pair term.
+
+use std::collections::HashMap;
+
+use groupjoin_geometry::Person;
+use groupjoin_ranker::features::scene_features;
+use groupjoin_ranker::train::Sample;
+use groupjoin_ranker::{Config, GeoEncoder, LandmarkInput, Ranking, SceneFeatures, SceneInput, TextFeatures};
+use groupjoin_scene::{Scene, Topology};
+use groupjoin_sim::language;
+use groupjoin_sim::{SimParams, Simulated, detailed_at};
+use groupjoin_text::{EmbeddingCache, TextEncoder};
+use rand::SeedableRng;
+use rand::seq::IndexedRandom;
+use rand_chacha::ChaCha8Rng;
+
+use crate::Result;
+use crate::negatives::{f1, negatives};
+
+/// Spectral candidates kept per training scene, besides the truth.
+pub const SPECTRAL_NEGATIVES: usize = 8;
+/// Perturbed copies of the truth per training scene.
+pub const PERTURBED_NEGATIVES: usize = 6;
+/// Smallest F1 gap between a negative and the truth.
+pub const MIN_NEGATIVE_GAP: f32 = 0.05;
+/// Texts per encoder pass.
+const ENCODE_CHUNK: usize = 64;
+
+/// Landmark label embeddings, each label encoded once.
+#[derive(Debug)]
+pub struct Labels<'a> {
+    encoder: &'a TextEncoder,
+    cache: EmbeddingCache,
+}
+
+impl<'a> Labels<'a> {
+    /// An empty cache over `encoder`.
+    pub fn new(encoder: &'a TextEncoder) -> Self {
+        Self { encoder, cache: EmbeddingCache::with_capacity(usize::MAX) }
+    }
+
+    /// The ranker's landmark inputs of a scene.
+    ///
+    /// # Errors
+    /// The encoder's, for a blank label.
+    pub fn landmarks(&self, scene: &Scene) -> Result<Vec<LandmarkInput>> {
+        let labels: Vec<&str> = scene.landmarks.iter().map(|l| l.label.as_str()).collect();
+        let embedded = self.cache.embed_all(self.encoder, &labels)?;
+        Ok(scene
+            .landmarks
+            .iter()
+            .zip(embedded)
+            .map(|(l, label_embedding)| LandmarkInput { label_embedding, outline: l.vertices() })
+            .collect())
+    }
+}
+
+/// The spectral candidates of a scene's people (groups of two or more).
+///
+/// # Errors
+/// The generator's, for unusable people.
+pub fn candidates(people: &[Person]) -> Result<Vec<Vec<u32>>> {
+    Ok(groupjoin_partition::hypotheses(people)?.as_slice().to_vec())
+}
+
+/// The ranker's reading of several texts, [`ENCODE_CHUNK`] per encoder pass.
+///
+/// # Errors
+/// The encoder's.
+pub fn encode_all(encoder: &TextEncoder, texts: &[String]) -> Result<Vec<TextFeatures>> {
+    let mut out = Vec::with_capacity(texts.len());
+    for chunk in texts.chunks(ENCODE_CHUNK) {
+        let refs: Vec<&str> = chunk.iter().map(String::as_str).collect();
+        for e in encoder.encode_batch(&refs)? {
+            out.push(TextFeatures::from_encoding(&e)?);
+        }
+    }
+    Ok(out)
+}
+
+/// The simulated grounding scenes `0..count` of a seed.
+///
+/// # Errors
+/// The simulator's.
+pub fn grounding_scenes(seed: u64, count: usize, prefix: &str) -> Result<Vec<Simulated>> {
+    let params = SimParams::grounding();
+    (0..count).map(|i| Ok(detailed_at(seed, i, prefix, &params)?)).collect()
+}
+
+/// The ranker's training scenes: `count` grounding scenes of `seed`, then the first
+/// `goal_scenes` of the goal decoder's training set (`simulate --seed 1`: the robot
+/// facing the target, landmark instructions, often no other group), so that the ranker
+/// knows that setting too.
+///
+/// # Errors
+/// The simulator's.
+pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Vec<Simulated>> {
+    let mut sims = grounding_scenes(seed, count, "ground_")?;
+    let params = SimParams::default();
+    for i in 0..goal_scenes {
+        sims.push(detailed_at(1, i, "sim_", &params)?);
+    }
+    Ok(sims)
+}
+
+/// An instruction for another group of the scene, or for another kind of group at
+/// another landmark when there is none.
+fn mismatched_instruction(rng: &mut ChaCha8Rng, sim: &Simulated) -> String {
+    let target = &sim.groups[0];
+    match sim.groups[1..].choose(rng) {
+        Some(other) => language::instruction(rng, other.topology, other.kind),
+        None => {
+            let others: Vec<Topology> = Topology::ALL.into_iter().filter(|t| *t != target.topology).collect();
+            let t = *others.choose(rng).expect("three topologies");
+            let kind = language::landmarks(t).choose(rng).expect("landmarks");
+            language::instruction(rng, t, kind)
+        }
+    }
+}
+
+/// The hypotheses of a training scene: the truth first, then spectral candidates and
+/// perturbed negatives that differ from every hypothesis already chosen.
+fn training_hypotheses(rng: &mut ChaCha8Rng, truth: &[u32], people: &[Person]) -> Result<Vec<Vec<u32>>> {
+    let mut hyps: Vec<Vec<u32>> = vec![truth.to_vec()];
+    let mut spectral = candidates(people)?;
+    spectral.retain(|h| f1(h, truth) < 1.0);
+    hyps.extend(spectral.sample(rng, SPECTRAL_NEGATIVES).cloned());
+    let pos: HashMap<u32, _> = people.iter().map(|p| (p.id, p.position)).collect();
+    let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
+    let sorted = |h: &[u32]| {
+        let mut x = h.to_vec();
+        x.sort_unstable();
+        x
+    };
+    let distance = |a: u32, b: u32| (pos[&a] - pos[&b]).norm();
+    for n in negatives(rng, truth, &ids, distance, PERTURBED_NEGATIVES, MIN_NEGATIVE_GAP) {
+        let key = sorted(&n);
+        if !hyps.iter().any(|h| sorted(h) == key) {
+            hyps.push(n);
+        }
+    }
+    Ok(hyps)
+}
+
+/// Training samples of simulated scenes, seeded by `seed`.
+///
+/// # Errors
+/// The encoder's, the generator's, and [`crate::DataError::Scene`] for a scene without
+/// positions.
+pub fn samples(sims: &[Simulated], labels: &Labels<'_>, cfg: &Config, seed: u64) -> Result<Vec<Sample>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut texts = Vec::with_capacity(2 * sims.len());
+    for s in sims {
+        texts.push(s.scene.instruction.clone());
+        texts.push(mismatched_instruction(&mut rng, s));
+    }
+    let encoded = encode_all(labels.encoder, &texts)?;
+    let mut out = Vec::with_capacity(sims.len());
+    for (k, s) in sims.iter().enumerate() {
+        let truth = &s.scene.truth.as_ref().expect("simulated scenes have truth").group;
+        let people = s.scene.persons()?;
+        let landmarks = labels.landmarks(&s.scene)?;
+        let input = SceneInput { robot: s.scene.robot.pose(), people: &people, landmarks: &landmarks };
+        let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
+        let hyps = training_hypotheses(&mut rng, truth, &people)?;
+        let f1s: Vec<f32> = hyps.iter().map(|h| f1(h, truth)).collect();
+        let members = hyps.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
+        out.push(Sample {
+            scene: features,
+            text: encoded[2 * k].clone(),
+            mismatched: encoded[2 * k + 1].clone(),
+            hypotheses: members,
+            f1: f1s,
+            topology: s.groups[0].topology.index() as u32,
+        });
+    }
+    Ok(out)
+}
+
+/// A scene ready for ranking: features, candidates as ids and as token indices.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The ranker's features of the scene.
+    pub features: SceneFeatures,
+    /// Its people.
+    pub people: Vec<Person>,
+    /// The candidates, as ids.
+    pub candidates: Vec<Vec<u32>>,
+    /// The candidates, as token indices.
+    pub members: Vec<Vec<usize>>,
+}
+
+impl Prepared {
+    /// A simulated scene with its spectral candidates.
+    ///
+    /// # Errors
+    /// As [`samples`].
+    pub fn new(sim: &Simulated, labels: &Labels<'_>, cfg: &Config) -> Result<Self> {
+        let people = sim.scene.persons()?;
+        let landmarks = labels.landmarks(&sim.scene)?;
+        let input = SceneInput { robot: sim.scene.robot.pose(), people: &people, landmarks: &landmarks };
+        let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
+        let candidates = candidates(&people)?;
+        Self::with_candidates(features, people, candidates)
+    }
+
+    fn with_candidates(features: SceneFeatures, people: Vec<Person>, candidates: Vec<Vec<u32>>) -> Result<Self> {
+        let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { features, people, candidates, members })
+    }
+
+    /// The same scene with the single-linkage merges added to the candidates, as the
+    /// pipeline ranks them.
+    ///
+    /// # Errors
+    /// The ranker's, for a candidate outside the scene (never, for these).
+    pub fn linked(&self) -> Result<Self> {
+        let candidates = groupjoin_partition::with_single_linkage(self.candidates.clone(), &self.people);
+        Self::with_candidates(self.features.clone(), self.people.clone(), candidates)
+    }
+
+    /// Ranks the candidates with any model (the shipped one, or one in training), through
+    /// the same code path as the pipeline.
+    ///
+    /// # Errors
+    /// The ranker's.
+    pub fn rank(&self, model: &GeoEncoder, text: &TextFeatures) -> groupjoin_ranker::Result<Ranking> {
+        groupjoin_ranker::rank_features_with(model, &self.features, text, &self.members)
+    }
+}

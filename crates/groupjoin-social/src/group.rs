@@ -1,0 +1,106 @@
+//! The geometry of formations that the rules, the handcrafted joiner, the goal decoder's
+//! map frame and the regression baseline share: one definition of each.
+
+use groupjoin_geometry::math::{Point2, Vector2, facing, heading_of};
+use groupjoin_geometry::{Person, Pose2};
+
+/// The mean of points (the origin for none).
+pub fn centroid(points: &[Point2]) -> Point2 {
+    let n = points.len().max(1) as f64;
+    Point2::from(points.iter().map(|p| p.coords).sum::<Vector2>() / n)
+}
+
+/// The mean distance of points from their centroid: a conversation's radius `R`, whose
+/// o-space the rules keep free (`|p - c| >= 0.8 R`).
+pub fn mean_radius(points: &[Point2]) -> f64 {
+    let c = centroid(points);
+    points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
+}
+
+/// Distance from `p` to the segment `a -> b`.
+pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
+
+/// The direction a queue faces at its tail, unit length: from the last member towards
+/// the one ahead, or a lone member's facing. `None` when it is undefined (one member of
+/// unknown facing, or the last two at the same place).
+pub fn queue_direction(members: &[Person]) -> Option<Vector2> {
+    match members {
+        [] => None,
+        [only] => only.yaw.map(facing),
+        [.., ahead, tail] => (ahead.position - tail.position).try_normalize(1e-12),
+    }
+}
+
+/// The canonical frame of a group: origin at the centroid, x along the mean facing (or
+/// towards the first member when the facings cancel out, as in a closed circle). The goal
+/// decoder's map and the regression baseline are laid out in it.
+pub fn group_pose(members: &[Person]) -> Pose2 {
+    let n = members.len().max(1) as f64;
+    let c = Point2::from(members.iter().map(|m| m.position.coords).sum::<Vector2>() / n);
+    let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum::<Vector2>() / n;
+    let yaw =
+        if mean.norm() > 0.3 { heading_of(&mean) } else { members.first().and_then(|m| heading_of(&(m.position - c))) }
+            .unwrap_or(0.0);
+    Pose2::new(c.x, c.y, yaw)
+}
+
+/// The least-squares meeting point of the members' lines of sight: an audience's focal
+/// point when nobody says where the stage is. `None` when the sight lines are (nearly)
+/// parallel, fewer than two facings are known, or the point lies behind most viewers.
+pub fn estimate_focal(members: &[Person]) -> Option<Point2> {
+    let mut a = nalgebra::Matrix2::<f64>::zeros();
+    let mut b = nalgebra::Vector2::<f64>::zeros();
+    let mut n = 0;
+    for m in members {
+        let Some(yaw) = m.yaw else { continue };
+        let d = facing(yaw);
+        let proj = nalgebra::Matrix2::identity() - d * d.transpose();
+        a += proj;
+        b += proj * m.position.coords;
+        n += 1;
+    }
+    if n < 2 || a.determinant().abs() < 1e-3 * n as f64 {
+        return None;
+    }
+    let f = Point2::from(a.try_inverse()? * b);
+    let ahead =
+        members.iter().filter_map(|m| m.yaw.map(|y| facing(y).dot(&(f - m.position)))).filter(|&d| d > 0.0).count();
+    (ahead * 2 > n).then_some(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn queue_direction_points_from_the_tail_to_the_one_ahead() {
+        let q: Vec<Person> = (0..3).map(|i| Person::new(i, Point2::new(-(i as f64), 0.0), None)).collect();
+        let d = queue_direction(&q).expect("defined");
+        assert!((d.x - 1.0).abs() < 1e-12 && d.y.abs() < 1e-12);
+        assert!(queue_direction(&q[..1]).is_none(), "a lone member of unknown facing");
+        assert!(queue_direction(&[]).is_none());
+    }
+
+    #[test]
+    fn focal_of_a_fan_is_where_the_sight_lines_meet() {
+        let f = Point2::new(3.0, 1.0);
+        let viewers: Vec<Person> = [(0.0, 0.0), (0.0, 2.0), (-1.0, 1.0)]
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| {
+                let p = Point2::new(x, y);
+                Person::new(i as u32, p, heading_of(&(f - p)))
+            })
+            .collect();
+        let est = estimate_focal(&viewers).expect("they converge");
+        assert!((est - f).norm() < 1e-9, "{est}");
+        assert!(
+            (segment_distance(&Point2::new(0.5, 1.0), &Point2::origin(), &Point2::new(1.0, 0.0)) - 1.0).abs() < 1e-12
+        );
+    }
+}

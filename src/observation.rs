@@ -1,0 +1,236 @@
+//! What the robot observes (the paper's section "Problem Formulation": the robot pose,
+//! the people on the ground plane or in an RGB-D frame, obstacles and named landmarks),
+//! and the one place an observation is checked before any model sees it.
+
+use std::path::Path;
+
+pub use groupjoin_geometry::Landmark;
+use groupjoin_geometry::math::Point2;
+use groupjoin_geometry::{
+    BBox, Camera, DepthImage, GeometryError, Obstacle, Person, PersonId, PlacementParams, Pose2, place_person,
+    validate_people,
+};
+use groupjoin_scene::LoadedScene;
+
+use crate::error::{JoinError, ObservationProblem, Result};
+
+/// Two people farther apart than this, metres, cannot be in one group: the widest queue
+/// spacing is 1.6 m and a conversation's diameter a few metres. An observation where
+/// everyone is farther than this from everyone else is rejected, which is also how
+/// positions in centimetres show up.
+pub const MAX_NEIGHBOUR_SPACING: f64 = 10.0;
+
+/// A person as the robot's perception reports them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Detection {
+    /// On the ground plane already (a tracker, a LiDAR).
+    Tracked(Person),
+    /// A box in the RGB-D frame of [`Observation::rgbd`], placed from depth.
+    Boxed {
+        /// Unique id.
+        id: PersonId,
+        /// The box, pixels.
+        bbox: BBox,
+        /// Body facing, when known.
+        yaw: Option<f64>,
+    },
+}
+
+/// The camera and depth image that [`Detection::Boxed`] people are placed from.
+#[derive(Debug, Clone)]
+pub struct Rgbd {
+    /// The calibrated camera.
+    pub camera: Camera,
+    /// The depth image.
+    pub depth: DepthImage,
+    /// How boxes are turned into positions.
+    pub placement: PlacementParams,
+}
+
+/// What the robot observes when it is told to join a group.
+#[derive(Debug, Clone)]
+pub struct Observation {
+    /// The robot's pose in the world frame.
+    pub robot: Pose2,
+    /// Its footprint radius, metres.
+    pub robot_radius: f64,
+    /// The people.
+    pub people: Vec<Detection>,
+    /// The RGB-D frame, when some people are boxes.
+    pub rgbd: Option<Rgbd>,
+    /// Static obstacles.
+    pub obstacles: Vec<Obstacle>,
+    /// Labelled landmarks.
+    pub landmarks: Vec<Landmark>,
+}
+
+impl Observation {
+    /// A top-down observation: people already on the ground plane, a 0.3 m robot.
+    pub fn top_down(robot: Pose2, people: Vec<Person>) -> Self {
+        Self {
+            robot,
+            robot_radius: 0.3,
+            people: people.into_iter().map(Detection::Tracked).collect(),
+            rgbd: None,
+            obstacles: Vec::new(),
+            landmarks: Vec::new(),
+        }
+    }
+
+    /// An RGB-D observation: people as boxes with optional facing, placed from `depth`.
+    pub fn rgbd(robot: Pose2, camera: Camera, depth: DepthImage, boxes: Vec<(PersonId, BBox, Option<f64>)>) -> Self {
+        Self {
+            robot,
+            robot_radius: 0.3,
+            people: boxes.into_iter().map(|(id, bbox, yaw)| Detection::Boxed { id, bbox, yaw }).collect(),
+            rgbd: Some(Rgbd { camera, depth, placement: PlacementParams::default() }),
+            obstacles: Vec::new(),
+            landmarks: Vec::new(),
+        }
+    }
+
+    /// With these obstacles.
+    pub fn with_obstacles(mut self, obstacles: Vec<Obstacle>) -> Self {
+        self.obstacles = obstacles;
+        self
+    }
+
+    /// With one more landmark.
+    pub fn with_landmark(mut self, label: impl Into<String>, outline: Vec<Point2>) -> Self {
+        self.landmarks.push(Landmark::new(label, outline));
+        self
+    }
+
+    /// With this robot radius.
+    pub fn with_robot_radius(mut self, radius: f64) -> Self {
+        self.robot_radius = radius;
+        self
+    }
+
+    /// The observation of a loaded scene (its truth is not read). People with a position
+    /// are tracked; the others are boxes placed from the scene's depth image.
+    pub fn from_scene(loaded: &LoadedScene) -> Self {
+        let scene = &loaded.scene;
+        let people = scene
+            .people
+            .iter()
+            .map(|p| match (p.position(), p.bbox) {
+                (Some(position), _) => Detection::Tracked(Person::new(p.id, position, p.yaw)),
+                (None, Some(bbox)) => Detection::Boxed { id: p.id, bbox: BBox::from_array(bbox), yaw: p.yaw },
+                // A validated scene has a position or a box; an unusable entry is reported
+                // by `place` instead of panicking here.
+                (None, None) => Detection::Tracked(Person::new(p.id, Point2::new(f64::NAN, f64::NAN), p.yaw)),
+            })
+            .collect();
+        let rgbd = match (loaded.camera(), loaded.depth.as_ref()) {
+            (Some(camera), Some(depth)) => {
+                Some(Rgbd { camera: *camera, depth: depth.clone(), placement: PlacementParams::default() })
+            }
+            _ => None,
+        };
+        Self {
+            robot: loaded.robot_pose(),
+            robot_radius: scene.robot.radius,
+            people,
+            rgbd,
+            obstacles: loaded.obstacles(),
+            landmarks: scene.landmarks.iter().map(|l| Landmark::new(l.label.clone(), l.vertices())).collect(),
+        }
+    }
+
+    /// Loads a `groupjoin.scene/1` file (and its images) as an observation, with its
+    /// instruction.
+    ///
+    /// # Errors
+    /// [`JoinError::Scene`] naming the file and field.
+    pub fn load(path: impl AsRef<Path>) -> Result<(Self, String)> {
+        let loaded = LoadedScene::load(path)?;
+        Ok((Self::from_scene(&loaded), loaded.scene.instruction.clone()))
+    }
+
+    /// Everyone on the ground plane, checked: the robot pose and radius, every person
+    /// ([`groupjoin_geometry::validate_people`]: finite, within range, yaw in radians,
+    /// unique ids), and every landmark.
+    ///
+    /// # Errors
+    /// [`JoinError::Observation`] naming the field: `robot`, `robot_radius`,
+    /// `people[i]` (also for a box that holds no usable depth), `landmarks[i].label`,
+    /// `landmarks[i].outline`.
+    pub fn place(&self) -> Result<Vec<Person>> {
+        use ObservationProblem as P;
+        if !self.robot.is_finite() {
+            return Err(JoinError::observation("robot", P::NotFinite));
+        }
+        if !(self.robot_radius.is_finite() && self.robot_radius > 0.0) {
+            return Err(JoinError::observation("robot_radius", P::NotPositive { value: self.robot_radius }));
+        }
+        let mut out: Vec<Person> = Vec::with_capacity(self.people.len());
+        for (i, d) in self.people.iter().enumerate() {
+            out.push(match d {
+                Detection::Tracked(p) => *p,
+                Detection::Boxed { id, bbox, yaw } => {
+                    let field = || format!("people[{i}]");
+                    let rgbd = self.rgbd.as_ref().ok_or_else(|| JoinError::observation(field(), P::NoRgbd))?;
+                    let placed = place_person(*id, bbox, &rgbd.depth, &rgbd.camera, &self.robot, &rgbd.placement)
+                        .map_err(|e| JoinError::observation(field(), P::Placement(e)))?;
+                    Person::new(*id, placed.position, *yaw)
+                }
+            });
+        }
+        validate_people(&out).map_err(|e| match e {
+            GeometryError::Person { index, problem, .. } => {
+                JoinError::observation(format!("people[{index}]"), P::Person(problem))
+            }
+            other => JoinError::observation("people", P::Placement(other)),
+        })?;
+        self.check_landmarks()?;
+        Ok(out)
+    }
+
+    fn check_landmarks(&self) -> Result<()> {
+        for (i, l) in self.landmarks.iter().enumerate() {
+            if l.label.trim().is_empty() {
+                return Err(JoinError::observation(format!("landmarks[{i}].label"), ObservationProblem::Blank));
+            }
+            if !l.is_valid() {
+                return Err(JoinError::observation(format!("landmarks[{i}].outline"), ObservationProblem::Outline));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that a group can be formed at all: two people or more, and some pair within
+/// [`MAX_NEIGHBOUR_SPACING`] of each other (positions in centimetres fail here).
+///
+/// # Errors
+/// [`ObservationProblem::TooFewPeople`] or [`ObservationProblem::Spacing`] on `people`.
+pub(crate) fn check_groupable(people: &[Person]) -> Result<()> {
+    if people.len() < 2 {
+        return Err(JoinError::observation("people", ObservationProblem::TooFewPeople { count: people.len() }));
+    }
+    // A grid of cells as wide as the limit: a pair within it shares or neighbours a cell,
+    // so the check is linear in the number of people.
+    let cell = |p: &Person| {
+        ((p.position.x / MAX_NEIGHBOUR_SPACING).floor() as i64, (p.position.y / MAX_NEIGHBOUR_SPACING).floor() as i64)
+    };
+    let mut grid: std::collections::HashMap<(i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (i, p) in people.iter().enumerate() {
+        grid.entry(cell(p)).or_default().push(i);
+    }
+    let mut nearest = f64::INFINITY;
+    for (i, p) in people.iter().enumerate() {
+        let (cx, cy) = cell(p);
+        for (dx, dy) in (-1..=1).flat_map(|dx| (-1..=1).map(move |dy| (dx, dy))) {
+            for &j in grid.get(&(cx + dx, cy + dy)).map_or(&[][..], Vec::as_slice) {
+                if j != i {
+                    nearest = nearest.min((people[j].position - p.position).norm());
+                }
+            }
+        }
+        if nearest <= MAX_NEIGHBOUR_SPACING {
+            return Ok(());
+        }
+    }
+    Err(JoinError::observation("people", ObservationProblem::Spacing { nearest }))
+}
