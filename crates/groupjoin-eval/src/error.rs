@@ -6,25 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EvalError {
-    /// A file could not be read.
+    /// A picture could not be written.
     #[error("{}: {source}", file.display())]
-    Io {
+    Picture {
         /// The file.
         file: PathBuf,
-        /// The I/O error.
+        /// The encoder's or the file system's error (boxed: it is large and rare).
         #[source]
-        source: std::io::Error,
-    },
-    /// A file is not valid JSON or lacks a field; `field` is the JSON path.
-    #[error("{}: {field}: {source}", file.display())]
-    Json {
-        /// The file.
-        file: PathBuf,
-        /// JSON path of the failure.
-        field: String,
-        /// The parser's message.
-        #[source]
-        source: serde_json::Error,
+        source: Box<image::ImageError>,
     },
     /// A value breaks a rule of the format.
     #[error("{}: {field}: {reason}", file.display())]
@@ -36,8 +25,8 @@ pub enum EvalError {
         /// What is wrong.
         reason: String,
     },
-    /// A scene's truth cannot be judged (no truth, no focal point, a person without a
-    /// position).
+    /// A file could not be read (`field` then names the JSON path), or a scene's truth
+    /// cannot be judged (no truth, no focal point, a person without a position).
     #[error(transparent)]
     Scene(#[from] groupjoin_scene::SceneError),
     /// The hypothesis generator failed.

@@ -79,13 +79,7 @@ impl Dataset {
     /// duplicate ids within a frame, naming the frame and person.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| EvalError::Io { file: path.to_owned(), source })?;
-        let mut de = serde_json::Deserializer::from_str(&text);
-        let raw: RawDataset = serde_path_to_error::deserialize(&mut de).map_err(|e| EvalError::Json {
-            file: path.to_owned(),
-            field: e.path().to_string(),
-            source: e.into_inner(),
-        })?;
+        let raw: RawDataset = groupjoin_scene::read_json(path)?;
         let invalid = |field: String, reason: String| EvalError::Invalid { file: path.to_owned(), field, reason };
         let mut frames = Vec::with_capacity(raw.frames.len());
         for (f, rf) in raw.frames.into_iter().enumerate() {

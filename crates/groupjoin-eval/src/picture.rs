@@ -128,7 +128,7 @@ impl Canvas {
 
     /// Writes the PNG.
     pub fn save(&self, path: &Path) -> Result<()> {
-        self.image.save(path).map_err(|e| EvalError::Io { file: path.to_owned(), source: std::io::Error::other(e) })
+        self.image.save(path).map_err(|source| EvalError::Picture { file: path.to_owned(), source: Box::new(source) })
     }
 }
 

@@ -33,7 +33,7 @@ fn bad_files_name_the_field() {
     let (_dir, path) =
         write(r#"{"dataset": "Mini", "frames": [{"frame": 0, "sequence": "S", "people": [{"id": 1}]}]}"#);
     let err = Dataset::load(&path).unwrap_err();
-    assert!(matches!(err, EvalError::Json { .. }));
+    assert!(matches!(err, EvalError::Scene(groupjoin_scene::SceneError::Json { .. })));
     assert!(err.to_string().contains("frames[0].people[0]"), "{err}");
     let (_dir, path) = write(
         r#"{"dataset": "Mini", "frames": [{"frame": 0, "sequence": "S",

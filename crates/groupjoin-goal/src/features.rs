@@ -25,6 +25,20 @@ use crate::frame::MapFrame;
 
 /// Number of raster channels.
 pub const CHANNELS: usize = 10;
+/// The raster channel that marks blocked cells (the free-space mask of the output).
+pub const BLOCKED_CHANNEL: usize = 4;
+/// Features of a person token: `(x, y, u, v)`.
+pub const PERSON_FEATURES: usize = 4;
+/// Membership code of a member of known facing.
+pub const MEMBER: u32 = 0;
+/// Membership code of a bystander of known facing.
+pub const BYSTANDER: u32 = 1;
+/// Membership code of a member of unknown facing.
+pub const MEMBER_UNKNOWN_FACING: u32 = 2;
+/// Membership code of a bystander of unknown facing (also padding, which the mask hides).
+pub const BYSTANDER_UNKNOWN_FACING: u32 = 3;
+/// Number of membership codes: the rows of the membership embedding.
+pub const MEMBERSHIP_CODES: usize = 4;
 /// Clearance from people that makes a cell blocked, metres.
 pub const PERSON_CLEARANCE: f64 = 0.4;
 
@@ -61,10 +75,10 @@ impl<'a> GoalInput<'a> {
 /// facing (the additive membership embeddings of the People Encoder).
 pub fn membership_index(is_member: bool, has_facing: bool) -> u32 {
     match (is_member, has_facing) {
-        (true, true) => 0,
-        (false, true) => 1,
-        (true, false) => 2,
-        (false, false) => 3,
+        (true, true) => MEMBER,
+        (false, true) => BYSTANDER,
+        (true, false) => MEMBER_UNKNOWN_FACING,
+        (false, false) => BYSTANDER_UNKNOWN_FACING,
     }
 }
 
@@ -164,13 +178,18 @@ impl Features {
         let mut people: Vec<[f32; 4]> = tokens.iter().map(|t| t.1).collect();
         let mut membership: Vec<u32> = tokens.iter().map(|t| t.2).collect();
         people.resize(max_people, [0.0; 4]);
-        membership.resize(max_people, 0);
+        membership.resize(max_people, MEMBER);
         let mask = (0..max_people).map(|i| if i < real { 1.0 } else { 0.0 }).collect();
         Self { frame, raster, people, membership, mask, log_scale: frame.scale.ln() as f32 }
     }
 
-    /// The blocked flag of cell `i` (channel 4).
+    /// The blocked flag of cell `i` ([`BLOCKED_CHANNEL`]).
     pub fn blocked(&self, i: usize) -> bool {
-        self.raster[4 * self.frame.len() + i] > 0.5
+        self.raster[BLOCKED_CHANNEL * self.frame.len() + i] > 0.5
+    }
+
+    /// Whether token `k` is a member of the group (either facing code, not padding).
+    pub fn is_member(&self, k: usize) -> bool {
+        self.mask[k] > 0.0 && matches!(self.membership[k], MEMBER | MEMBER_UNKNOWN_FACING)
     }
 }

@@ -103,18 +103,14 @@ pub fn batch(features: &[&Features], texts: &[&[f32]], device: &Device) -> Resul
     let people: Vec<f32> = features.iter().flat_map(|f| f.people.iter().flatten().copied()).collect();
     let membership: Vec<u32> = features.iter().flat_map(|f| f.membership.iter().copied()).collect();
     let mask: Vec<f32> = features.iter().flat_map(|f| f.mask.iter().copied()).collect();
-    let member_mask: Vec<f32> = features
-        .iter()
-        .flat_map(|f| {
-            f.membership.iter().zip(&f.mask).map(|(&k, &m)| if m > 0.0 && (k == 0 || k == 2) { 1.0 } else { 0.0 })
-        })
-        .collect();
+    let member_mask: Vec<f32> =
+        features.iter().flat_map(|f| (0..f.membership.len()).map(|k| if f.is_member(k) { 1.0 } else { 0.0 })).collect();
     let text_dim = texts.first().map_or(0, |t| t.len());
     let text: Vec<f32> = texts.iter().flat_map(|t| t.iter().copied()).collect();
     let log_scale: Vec<f32> = features.iter().map(|f| f.log_scale).collect();
     Ok(model::Batch {
         raster: Tensor::from_vec(raster, (b, features::CHANNELS, size, size), device)?,
-        people: Tensor::from_vec(people, (b, p, 4), device)?,
+        people: Tensor::from_vec(people, (b, p, features::PERSON_FEATURES), device)?,
         membership: Tensor::from_vec(membership, (b, p), device)?,
         mask: Tensor::from_vec(mask, (b, p), device)?,
         member_mask: Tensor::from_vec(member_mask, (b, p), device)?,

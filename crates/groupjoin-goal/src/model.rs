@@ -8,8 +8,9 @@
 //!   concatenated with the instruction embedding into a condition vector that modulates
 //!   the person features, `h (1 + delta_gamma) + beta`, and again the decoder bottleneck;
 //! - the person features are pooled (members and bystanders separately, masked means) and
-//!   **reshaped** into a `(64, 8, 8)` map that a **transposed-convolution Pose Decoder**
-//!   upsamples to `size x size` with 3 channels: energy, cos, sin.
+//!   **reshaped** into a `(bottleneck, size / 8, size / 8)` map (`(64, 6, 6)` with the
+//!   shipped config) that a **transposed-convolution Pose Decoder** upsamples to
+//!   `size x size` with 3 channels: energy, cos, sin.
 //!
 //! One deviation, for precision: the decoder also sees the scene raster of
 //! [`crate::features`] (people, metric distances, attention, the occupancy / free-space
@@ -17,19 +18,21 @@
 //! the decoder (a U-Net). The paper's global vector alone cannot place a 0.7 m wide valid
 //! band to within a cell.
 //!
-//! Shapes: `raster (B, 10, S, S)`, `people (B, P, 4)`, `membership (B, P)` u32,
-//! `mask (B, P)`, `text (B, 384)`, `log_scale (B, 1)` -> `(B, 3, S, S)`, with `S` a
+//! Shapes: `raster (B, CHANNELS, S, S)`, `people (B, P, 4)`, `membership (B, P)` u32,
+//! `mask (B, P)`, `text (B, text_dim)`, `log_scale (B, 1)` -> `(B, 3, S, S)`, with `S` a
 //! multiple of 8. Only differentiable ops are used (no fused layer norm, no
 //! `softmax_last_dim`), so every weight trains; a test checks it.
 
-use candle_core::{D, DType, Result, Tensor};
+use candle_core::{DType, Result, Tensor};
 use candle_nn::{
     Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Embedding, Linear, Module, VarBuilder,
     conv_transpose2d, conv2d, embedding, linear,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::features::CHANNELS;
+use groupjoin_nn::layers::{film, masked_mean};
+
+use crate::features::{CHANNELS, MEMBERSHIP_CODES, PERSON_FEATURES};
 
 /// The network's configuration (`weights/goal/config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -56,6 +59,16 @@ pub struct Config {
     /// Sampling temperature on the energy (default: `0.05`).
     #[serde(default = "default_temperature")]
     pub temperature: f64,
+    /// Width of the condition vector (instruction + scale) that drives FiLM
+    /// (default: `128`).
+    #[serde(default = "default_cond_dim")]
+    pub cond_dim: usize,
+    /// Width of the global scale's encoding (default: `16`).
+    #[serde(default = "default_scale_dim")]
+    pub scale_dim: usize,
+    /// Channels at the bottleneck, `size / 8` cells a side (default: `64`).
+    #[serde(default = "default_bottleneck")]
+    pub bottleneck: usize,
 }
 
 fn default_size() -> usize {
@@ -71,7 +84,16 @@ fn default_person_dim() -> usize {
     64
 }
 fn default_text_dim() -> usize {
-    384
+    groupjoin_nn::SENTENCE_DIM
+}
+fn default_cond_dim() -> usize {
+    128
+}
+fn default_scale_dim() -> usize {
+    16
+}
+fn default_bottleneck() -> usize {
+    64
 }
 fn default_base() -> usize {
     16
@@ -90,13 +112,12 @@ impl Default for Config {
             text_dim: default_text_dim(),
             base: default_base(),
             temperature: default_temperature(),
+            cond_dim: default_cond_dim(),
+            scale_dim: default_scale_dim(),
+            bottleneck: default_bottleneck(),
         }
     }
 }
-
-const COND: usize = 128;
-const SCALE_DIM: usize = 16;
-const BOTTLENECK: usize = 64;
 
 /// A batch of inputs as tensors.
 #[derive(Debug, Clone)]
@@ -160,21 +181,22 @@ impl Model {
         }
         let (p, c1) = (cfg.person_dim, cfg.base);
         let (c2, c3) = (2 * c1, 4 * c1);
+        let (cond, scale, bottleneck) = (cfg.cond_dim, cfg.scale_dim, cfg.bottleneck);
         Ok(Self {
-            person_in: linear(4, p, vb.pp("people.input"))?,
+            person_in: linear(PERSON_FEATURES, p, vb.pp("people.input"))?,
             person_hidden: linear(p, p, vb.pp("people.hidden"))?,
-            membership: embedding(4, p, vb.pp("people.membership"))?,
-            scale_enc: linear(1, SCALE_DIM, vb.pp("scale"))?,
-            cond: linear(cfg.text_dim + SCALE_DIM, COND, vb.pp("cond"))?,
-            film_person: linear(COND, 2 * p, vb.pp("film.people"))?,
-            film_bottleneck: linear(COND, 2 * BOTTLENECK, vb.pp("film.bottleneck"))?,
-            to_map: linear(2 * p, BOTTLENECK * (cfg.size / 8).pow(2), vb.pp("to_map"))?,
+            membership: embedding(MEMBERSHIP_CODES, p, vb.pp("people.membership"))?,
+            scale_enc: linear(1, scale, vb.pp("scale"))?,
+            cond: linear(cfg.text_dim + scale, cond, vb.pp("cond"))?,
+            film_person: linear(cond, 2 * p, vb.pp("film.people"))?,
+            film_bottleneck: linear(cond, 2 * bottleneck, vb.pp("film.bottleneck"))?,
+            to_map: linear(2 * p, bottleneck * (cfg.size / 8).pow(2), vb.pp("to_map"))?,
             e1: conv(CHANNELS, c1, 1, vb.pp("enc1"))?,
             e2: conv(c1, c2, 2, vb.pp("enc2"))?,
             e3: conv(c2, c3, 2, vb.pp("enc3"))?,
-            e4: conv(c3, BOTTLENECK, 2, vb.pp("enc4"))?,
-            b: conv(2 * BOTTLENECK, BOTTLENECK, 1, vb.pp("bottleneck"))?,
-            u3: up(BOTTLENECK, c3, vb.pp("up3"))?,
+            e4: conv(c3, bottleneck, 2, vb.pp("enc4"))?,
+            b: conv(2 * bottleneck, bottleneck, 1, vb.pp("bottleneck"))?,
+            u3: up(bottleneck, c3, vb.pp("up3"))?,
             d3: conv(2 * c3, c3, 1, vb.pp("dec3"))?,
             u2: up(c3, c2, vb.pp("up2"))?,
             d2: conv(2 * c2, c2, 1, vb.pp("dec2"))?,
@@ -200,20 +222,12 @@ impl Model {
         // People Encoder with additive membership embeddings, FiLM-modulated.
         let h = self.person_in.forward(&x.people)?.relu()?;
         let h = (self.person_hidden.forward(&h)? + self.membership.forward(&x.membership)?)?;
-        let film = self.film_person.forward(&cond)?.unsqueeze(1)?; // (B, 1, 2p)
-        let (dg, beta) = (
-            film.narrow(D::Minus1, 0, self.cfg.person_dim)?,
-            film.narrow(D::Minus1, self.cfg.person_dim, self.cfg.person_dim)?,
-        );
-        let h = (h.broadcast_mul(&(dg + 1.0)?)?.broadcast_add(&beta))?.relu()?;
-        let pool = |m: &Tensor| -> Result<Tensor> {
-            let m3 = m.unsqueeze(2)?;
-            let sum = h.broadcast_mul(&m3)?.sum(1)?;
-            sum.broadcast_div(&(m3.sum(1)? + 1e-6)?)
-        };
+        let film_p = self.film_person.forward(&cond)?.unsqueeze(1)?; // (B, 1, 2p)
+        let h = film(&h, &film_p, 2, self.cfg.person_dim)?.relu()?;
         let others = (&x.mask - &x.member_mask)?;
-        let pooled = Tensor::cat(&[pool(&x.member_mask)?, pool(&others)?], 1)?;
-        let global = self.to_map.forward(&pooled)?.relu()?.reshape((b, BOTTLENECK, s8, s8))?;
+        let pooled = Tensor::cat(&[masked_mean(&h, &x.member_mask)?, masked_mean(&h, &others)?], 1)?;
+        let bottleneck = self.cfg.bottleneck;
+        let global = self.to_map.forward(&pooled)?.relu()?.reshape((b, bottleneck, s8, s8))?;
         // Raster encoder.
         let e1 = self.e1.forward(&x.raster)?.relu()?;
         let e2 = self.e2.forward(&e1)?.relu()?;
@@ -221,9 +235,8 @@ impl Model {
         let e4 = self.e4.forward(&e3)?.relu()?;
         // Bottleneck with FiLM from the condition.
         let z = self.b.forward(&Tensor::cat(&[&e4, &global], 1)?)?;
-        let film = self.film_bottleneck.forward(&cond)?.unsqueeze(2)?.unsqueeze(3)?; // (B, 2C, 1, 1)
-        let (dg, beta) = (film.narrow(1, 0, BOTTLENECK)?, film.narrow(1, BOTTLENECK, BOTTLENECK)?);
-        let z = z.broadcast_mul(&(dg + 1.0)?)?.broadcast_add(&beta)?.relu()?;
+        let film_b = self.film_bottleneck.forward(&cond)?.unsqueeze(2)?.unsqueeze(3)?; // (B, 2C, 1, 1)
+        let z = film(&z, &film_b, 1, bottleneck)?.relu()?;
         // Transposed-convolution Pose Decoder with skips.
         let y = self.u3.forward(&z)?.relu()?;
         let y = self.d3.forward(&Tensor::cat(&[&y, &e3], 1)?)?.relu()?;

@@ -37,6 +37,10 @@ pub mod train;
 
 pub use error::{NnError, Result};
 
+/// Width of the sentence embeddings every model reads: all-MiniLM-L6-v2's 384
+/// (`groupjoin_text::EMBEDDING_DIM` is this number).
+pub const SENTENCE_DIM: usize = 384;
+
 /// The device every groupjoin model runs on: the CPU (the robots we build for have no
 /// GPU to spare, and the latency budget is met on two cores).
 pub fn device() -> candle_core::Device {

@@ -26,13 +26,15 @@
 //! have no backward). A test checks that every variable gets a gradient.
 //!
 //! Shapes: `people (B, P, 8)`, `person_mask (B, P)`, `landmarks (B, L, 3)`,
-//! `labels (B, L, 384)`, `landmark_mask (B, L)`, `text_tokens (B, T, 384)`,
-//! `text_mask (B, T)`, `text_embedding (B, 384)`; hypothesis rows `rows (R)` u32 into
+//! `labels (B, L, text_dim)`, `landmark_mask (B, L)`, `text_tokens (B, T, text_dim)`,
+//! `text_mask (B, T)`, `text_embedding (B, text_dim)`; hypothesis rows `rows (R)` u32 into
 //! `B`, `stats (R, 9)`, `membership (R, P + L)` u32 codes ([`NON_MEMBER`], [`MEMBER`], [`LANDMARK`],
-//! [`PADDING`]) -> `scores (R)`, `topology (R, 3)`.
+//! [`PADDING`]) -> `scores (R)`, `topology (R, Topology::COUNT)`.
 
 use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Embedding, Init, Linear, VarBuilder, embedding, linear};
+use groupjoin_nn::layers::{LayerNorm, film, masked_mean};
+use groupjoin_social::Topology;
 use serde::{Deserialize, Serialize};
 
 /// Features of a person token.
@@ -49,6 +51,8 @@ pub const MEMBER: u32 = 1;
 pub const LANDMARK: u32 = 2;
 /// Membership code of padding.
 pub const PADDING: u32 = 3;
+/// Number of membership codes: the rows of the membership embedding.
+pub const MEMBERSHIP_CODES: usize = 4;
 
 /// The network's configuration (`weights/ranker/config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -86,7 +90,7 @@ fn default_embed() -> usize {
     128
 }
 fn default_text_dim() -> usize {
-    384
+    groupjoin_text::EMBEDDING_DIM
 }
 fn default_scale() -> f64 {
     4.0
@@ -143,29 +147,6 @@ pub struct Encoded {
     image: Tensor,
 }
 
-/// Layer norm written with differentiable ops.
-#[derive(Debug, Clone)]
-struct Norm {
-    weight: Tensor,
-    bias: Tensor,
-}
-
-impl Norm {
-    fn new(dim: usize, vb: VarBuilder) -> Result<Self> {
-        Ok(Self {
-            weight: vb.get_with_hints(dim, "weight", Init::Const(1.0))?,
-            bias: vb.get_with_hints(dim, "bias", Init::Const(0.0))?,
-        })
-    }
-
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let mean = x.mean_keepdim(D::Minus1)?;
-        let centred = x.broadcast_sub(&mean)?;
-        let var = centred.sqr()?.mean_keepdim(D::Minus1)?;
-        centred.broadcast_div(&(var + 1e-5)?.sqrt()?)?.broadcast_mul(&self.weight)?.broadcast_add(&self.bias)
-    }
-}
-
 /// Multi-head attention of `x (B, N, d)` over `ctx (B, M, d)` with a key mask `(B, M)`.
 #[derive(Debug, Clone)]
 struct Attention {
@@ -215,9 +196,9 @@ impl Attention {
 #[derive(Debug, Clone)]
 struct Block {
     distance: Option<Tensor>,
-    norm1: Norm,
+    norm1: LayerNorm,
     attention: Attention,
-    norm2: Norm,
+    norm2: LayerNorm,
     up: Linear,
     down: Linear,
 }
@@ -227,9 +208,9 @@ impl Block {
         let distance = if spatial { Some(vb.get_with_hints(heads, "distance", Init::Const(0.5))?) } else { None };
         Ok(Self {
             distance,
-            norm1: Norm::new(dim, vb.pp("norm1"))?,
+            norm1: LayerNorm::new(dim, vb.pp("norm1"))?,
             attention: Attention::new(dim, heads, vb.pp("attention"))?,
-            norm2: Norm::new(dim, vb.pp("norm2"))?,
+            norm2: LayerNorm::new(dim, vb.pp("norm2"))?,
             up: linear(dim, 2 * dim, vb.pp("mlp.up"))?,
             down: linear(2 * dim, dim, vb.pp("mlp.down"))?,
         })
@@ -295,7 +276,7 @@ impl GeoEncoder {
             label_in: linear(t, d, vb.pp("landmarks.label"))?,
             text_in: linear(t, d, vb.pp("text.tokens"))?,
             cross: Block::new(d, cfg.heads, false, vb.pp("cross"))?,
-            membership: embedding(4, d, vb.pp("membership"))?,
+            membership: embedding(MEMBERSHIP_CODES, d, vb.pp("membership"))?,
             layers: (0..cfg.layers)
                 .map(|i| Block::new(d, cfg.heads, true, vb.pp(format!("self.{i}"))))
                 .collect::<Result<_>>()?,
@@ -306,7 +287,7 @@ impl GeoEncoder {
             fused_out: linear(e, e, vb.pp("fused"))?,
             text_out: linear(t, e, vb.pp("text.embedding"))?,
             topology_hidden: linear(2 * e + d, d, vb.pp("topology.hidden"))?,
-            topology_out: linear(d, 3, vb.pp("topology.out"))?,
+            topology_out: linear(d, Topology::COUNT, vb.pp("topology.out"))?,
             cfg: cfg.clone(),
         })
     }
@@ -359,21 +340,15 @@ impl GeoEncoder {
             h = layer.forward(&h, None, &mask, Some(&distances))?;
         }
         let member = membership.eq(MEMBER)?.to_dtype(DType::F32)?;
-        let pool = |m: &Tensor| -> Result<Tensor> {
-            let m3 = m.unsqueeze(2)?;
-            h.broadcast_mul(&m3)?.sum(1)?.broadcast_div(&(m3.sum(1)? + 1e-6)?)
-        };
-        let (members, everyone) = (pool(&member)?, pool(&mask)?);
+        let (members, everyone) = (masked_mean(&h, &member)?, masked_mean(&h, &mask)?);
         let text = enc.text.index_select(rows, 0)?;
         let text_mask = enc.text_mask.index_select(rows, 0)?;
         let group = self.group_text.forward(&members.unsqueeze(1)?, Some(&text), &text_mask, None)?.squeeze(1)?;
-        let film = self
+        let params = self
             .film
             .forward(&self.film_hidden.forward(&Tensor::cat(&[&members, &everyone, &group, stats], 1)?)?.gelu_erf()?)?;
-        let e = self.cfg.embed_dim;
-        let (dg, beta) = (film.narrow(1, 0, e)?, film.narrow(1, e, e)?);
         let image = enc.image.index_select(rows, 0)?;
-        let fused = self.fused_out.forward(&((image * (dg + 1.0)?)? + beta)?)?;
+        let fused = self.fused_out.forward(&film(&image, &params, 1, self.cfg.embed_dim)?)?;
         let text_vec = enc.text_vec.index_select(rows, 0)?;
         let scores = (normalize(&fused)? * &text_vec)?.sum(1)?;
         let topology = self.topology_out.forward(

@@ -29,7 +29,7 @@ mod scene;
 mod truth;
 
 pub use error::{FieldError, Result, SceneError};
-pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene};
+pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene, read_json};
 pub use result::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
 pub use scene::{
     CameraSpec, CircleSpec, Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,

@@ -34,6 +34,22 @@ pub(crate) fn parse_versioned<T: DeserializeOwned>(file: &Path, text: &str, sche
     serde_path_to_error::deserialize(value).map_err(|e| json_err(e.path().to_string(), e.into_inner()))
 }
 
+/// Reads a JSON file of any shape into `T`, with the errors of this crate: the file on an
+/// I/O error, the JSON path where parsing stopped otherwise. Other readers of JSON data
+/// (the F-formation recordings) report their files the same way.
+///
+/// # Errors
+/// [`SceneError::Io`] or [`SceneError::Json`].
+pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io { file: path.to_owned(), source })?;
+    let mut de = serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Json {
+        file: path.to_owned(),
+        field: e.path().to_string(),
+        source: e.into_inner(),
+    })
+}
+
 /// Parses and validates a scene from JSON text; `file` is used in errors and to name a
 /// scene that has no `name`.
 pub fn parse_scene(file: &Path, text: &str) -> Result<Scene> {

@@ -38,7 +38,7 @@ use candle_transformers::models::bert::{BertModel, Config};
 use tokenizers::{PaddingParams, PaddingStrategy, Tokenizer, TruncationParams};
 
 /// Dimension of the embeddings.
-pub const EMBEDDING_DIM: usize = 384;
+pub const EMBEDDING_DIM: usize = groupjoin_nn::SENTENCE_DIM;
 /// Longest input, in word pieces (sentence-transformers' `max_seq_length` for this model).
 pub const MAX_TOKENS: usize = 256;
 
