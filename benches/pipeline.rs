@@ -61,5 +61,42 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Throughput of concurrent queries: 8 queries of the 20-person scene per iteration, by
+/// one thread, by 4 threads sharing one `Pipeline` (its model passes take turns), and by 4
+/// threads with a `Pipeline` each (nothing stops their model passes from running at once,
+/// which is what oversubscribes the cores).
+fn shared(c: &mut Criterion) {
+    const QUERIES: usize = 8;
+    const THREADS: usize = 4;
+    let dir = groupjoin::default_weights_dir();
+    let pipeline = Pipeline::from_dir(&dir).unwrap();
+    let own: Vec<Pipeline> = (0..THREADS).map(|_| Pipeline::from_dir(&dir).unwrap()).collect();
+    let (obs, text) = common::scene(20);
+    let opts = JoinOptions::default();
+    let ask = |p: &Pipeline| p.join_goal_with(black_box(&obs), &text, &opts).unwrap();
+    let mut group = c.benchmark_group("pipeline shared");
+    group.sample_size(10);
+    group.bench_function("8 queries, 1 thread", |b| b.iter(|| (0..QUERIES).for_each(|_| drop(ask(&pipeline)))));
+    group.bench_function("8 queries, 4 threads, one shared Pipeline", |b| {
+        b.iter(|| {
+            std::thread::scope(|s| {
+                for _ in 0..THREADS {
+                    s.spawn(|| (0..QUERIES / THREADS).for_each(|_| drop(ask(&pipeline))));
+                }
+            })
+        })
+    });
+    group.bench_function("8 queries, 4 threads, a Pipeline each", |b| {
+        b.iter(|| {
+            std::thread::scope(|s| {
+                for p in &own {
+                    s.spawn(move || (0..QUERIES / THREADS).for_each(|_| drop(ask(p))));
+                }
+            })
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, shared);
 criterion_main!(benches);

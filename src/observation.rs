@@ -134,7 +134,7 @@ impl Observation {
             people,
             rgbd,
             obstacles: loaded.obstacles(),
-            landmarks: scene.landmarks.iter().map(|l| Landmark::new(l.label.clone(), l.vertices())).collect(),
+            landmarks: scene.landmarks.iter().map(groupjoin_scene::LandmarkSpec::to_landmark).collect(),
         }
     }
 

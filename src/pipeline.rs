@@ -114,7 +114,7 @@ impl Pipeline {
         let start = Instant::now();
         let mut timing = StageTimes::default();
         let t = Instant::now();
-        let people = observation.place()?;
+        let people = placed_by_id(observation)?;
         check_instruction(text)?;
         check_groupable(&people)?;
         timing.project = ms(t);
@@ -175,7 +175,7 @@ impl Pipeline {
         let start = Instant::now();
         let mut timing = StageTimes::default();
         let t = Instant::now();
-        let people = observation.place()?;
+        let people = placed_by_id(observation)?;
         check_instruction(text)?;
         timing.project = ms(t);
         let gate = self.models();
@@ -233,6 +233,14 @@ impl Pipeline {
             timing,
         })
     }
+}
+
+/// Everyone placed and checked, in id order: the answer does not depend on the order in
+/// which the observation lists people.
+fn placed_by_id(observation: &Observation) -> Result<Vec<Person>> {
+    let mut people = observation.place()?;
+    people.sort_by_key(|p| p.id);
+    Ok(people)
 }
 
 fn check_instruction(text: &str) -> Result<()> {

@@ -171,3 +171,29 @@ fn hypotheses_and_help() {
         assert!(String::from_utf8_lossy(&out.stdout).len() > 200, "{sub:?} explains itself");
     }
 }
+
+#[test]
+fn join_works_from_a_folder_outside_the_checkout() {
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = bin()
+        .current_dir(elsewhere.path())
+        .env_remove("GROUPJOIN_WEIGHTS")
+        .args(["join"])
+        .arg(scene("queue_coffee"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(lines(&out)[0]["scene"], "queue_coffee");
+    // GROUPJOIN_WEIGHTS is honoured, as by the library: a folder without models fails
+    // naming where it looked.
+    let out = bin()
+        .current_dir(elsewhere.path())
+        .env("GROUPJOIN_WEIGHTS", elsewhere.path())
+        .arg("join")
+        .arg(scene("queue_coffee"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&elsewhere.path().join("text-encoder").display().to_string()), "{err}");
+}

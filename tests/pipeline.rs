@@ -79,7 +79,7 @@ fn caller_errors_are_reported_not_panicked() {
     let p = pipeline();
     let (obs, text) = load("queue_coffee");
     let err = |r: Result<JoinGoal, JoinError>| r.unwrap_err().to_string();
-    assert!(err(p.join_goal(&obs, "  ")).contains("empty"), "empty instruction");
+    assert_eq!(err(p.join_goal(&obs, "  ")), "observation: instruction: is blank");
     let alone = Observation::top_down(Pose2::identity(), vec![Person::new(1, Point2::new(2.0, 0.0), None)]);
     assert!(err(p.join_goal(&alone, &text)).contains("a group needs two"));
     assert!(err(p.join_group(&obs, &text, &[42], &JoinOptions::default())).contains("42"));
@@ -87,16 +87,19 @@ fn caller_errors_are_reported_not_panicked() {
         Pose2::identity(),
         vec![Person::new(1, Point2::new(2.0, 0.0), None), Person::new(1, Point2::new(3.0, 0.0), None)],
     );
-    assert!(err(p.join_goal(&twice, &text)).contains("appears twice"));
+    assert_eq!(err(p.join_goal(&twice, &text)), "observation: people[1]: the id is also used by people[0]");
     let nan = Observation::top_down(
         Pose2::identity(),
         vec![Person::new(1, Point2::new(f64::NAN, 0.0), None), Person::new(2, Point2::new(3.0, 0.0), None)],
     );
-    assert!(err(p.join_goal(&nan, &text)).contains("non-finite"));
+    assert_eq!(err(p.join_goal(&nan, &text)), "observation: people[0]: position is not a finite number");
     let mut boxed = obs.clone();
     boxed.people.push(Detection::Boxed { id: 99, bbox: BBox::from_array([0.0, 0.0, 10.0, 10.0]), yaw: None });
     assert!(err(p.join_goal(&boxed, &text)).contains("no RGB-D frame"));
-    assert!(err(p.join_goal(&obs.clone().with_robot_radius(-1.0), &text)).contains("radius"));
+    assert_eq!(
+        err(p.join_goal(&obs.clone().with_robot_radius(-1.0), &text)),
+        "observation: robot_radius: -1 is not a positive number of metres"
+    );
     let missing = Pipeline::from_dir("/nonexistent").unwrap_err().to_string();
     assert!(missing.contains("text encoder") && missing.contains("/nonexistent"), "{missing}");
 }

@@ -12,7 +12,7 @@ use groupjoin::geometry::math::Point2;
 use groupjoin::geometry::render::{Cylinder, RenderScene, Wall, cylinder_bbox, render_rgbd};
 use groupjoin::geometry::{Camera, Intrinsics, Mount, PlacementParams, Pose2};
 use groupjoin::scene::{
-    CameraSpec, Landmark, LoadedScene, ObstacleSpec, PersonSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology, Truth,
+    CameraSpec, LandmarkSpec, LoadedScene, ObstacleSpec, PersonSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology, Truth,
 };
 use image::{ImageBuffer, Luma, RgbImage};
 
@@ -77,7 +77,7 @@ fn queue_coffee_rgbd() -> Sample {
     );
     scene.schema = SCENE_SCHEMA.to_owned();
     scene.obstacles = vec![ObstacleSpec::Polygon(stall.to_vec())];
-    scene.landmarks = vec![Landmark { label: "coffee stall".into(), polygon: stall.to_vec() }];
+    scene.landmarks = vec![LandmarkSpec { label: "coffee stall".into(), polygon: stall.to_vec() }];
     scene.camera = Some(CameraSpec {
         width: intrinsics.width,
         height: intrinsics.height,

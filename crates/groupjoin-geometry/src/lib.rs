@@ -4,6 +4,9 @@
 //! depth and intrinsics; section "Goal Prediction": the top-down representation and the
 //! occupancy map).
 //!
+//! In the workspace it is the root: every other crate builds on it, and it depends on no
+//! other groupjoin crate.
+//!
 //! - [`math`]: `Real = f64`, point types, and the one place yaw is wrapped
 //!   ([`math::normalize_angle`], [`math::angle_diff`]);
 //! - [`Pose2`] and [`Person`]: poses and people on the ground plane, and

@@ -72,9 +72,11 @@ pub struct Person {
 }
 
 impl Person {
-    /// A person; a known yaw is normalised into (-pi, pi].
+    /// A person. A known yaw within +-[`MAX_YAW`] is normalised into (-pi, pi]; a larger
+    /// one (degrees, almost surely) is kept as given, so that [`validate_people`] can
+    /// refuse it rather than it being wrapped into a wrong facing.
     pub fn new(id: PersonId, position: Point2, yaw: Option<Real>) -> Self {
-        Self { id, position, yaw: yaw.map(normalize_angle) }
+        Self { id, position, yaw: yaw.map(|y| if y.abs() <= MAX_YAW { normalize_angle(y) } else { y }) }
     }
 
     /// The unit facing vector, when the facing is known.

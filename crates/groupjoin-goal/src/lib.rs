@@ -1,6 +1,10 @@
 //! The goal decoder of groupjoin: given the grounded group, the scene and the instruction,
 //! an energy-orientation map of joining poses (the paper's section "Goal Prediction").
 //!
+//! In the workspace it sits on `groupjoin-geometry`, `groupjoin-social` (the group frame)
+//! and `groupjoin-nn` (layers, model directories, the training loop); the instruction
+//! embedding comes from the caller, usually `groupjoin-text`.
+//!
 //! - [`features`]: the group-centred top-down inputs ([`GoalInput`] -> [`Features`]);
 //! - [`model`]: the network ([`Config`], [`Model`]), People Encoder + FiLM + transposed-
 //!   convolution Pose Decoder;

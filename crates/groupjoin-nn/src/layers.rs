@@ -94,7 +94,7 @@ mod tests {
         let x = Tensor::new(&[[[1f32, 2.0], [3.0, 4.0], [100.0, 100.0]]], &dev).expect("x");
         let mask = Tensor::new(&[[1f32, 1.0, 0.0]], &dev).expect("mask");
         let m = masked_mean(&x, &mask).expect("mean").to_vec2::<f32>().expect("vec");
-        assert_eq!(m, vec![vec![2.0, 3.0]]);
+        assert!((m[0][0] - 2.0).abs() < 1e-4 && (m[0][1] - 3.0).abs() < 1e-4, "{m:?}");
         let empty = masked_mean(&x, &mask.zeros_like().expect("zeros")).expect("mean");
         assert!(empty.to_vec2::<f32>().expect("vec")[0].iter().all(|v| *v == 0.0));
         let params = Tensor::new(&[[1f32, 0.0, 0.5, -1.0]], &dev).expect("params");

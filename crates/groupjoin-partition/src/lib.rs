@@ -4,6 +4,8 @@
 //! spectral bisection of a self-tuning affinity graph (Zelnik-Manor & Perona 2004), with a
 //! sweep of thresholds over each Fiedler vector instead of one zero-crossing cut.
 //!
+//! In the workspace it sits on `groupjoin-geometry` only.
+//!
 //! - [`HypothesisParams`]: the parameters (builder, checked into
 //!   [`ValidHypothesisParams`]);
 //! - [`ValidHypothesisParams::generate`]: people in, [`HypothesisSet`] out;
@@ -57,4 +59,12 @@ pub fn hypotheses(people: &[Person]) -> Result<HypothesisSet> {
 pub mod prelude {
     #[doc(no_inline)]
     pub use crate::{Affinity, HypothesisParams, HypothesisSet, PartitionError, hypotheses};
+}
+
+/// The people in id order: every generator starts from it, so that the candidates do not
+/// depend on the order in which a tracker lists people.
+pub(crate) fn by_id(people: &[groupjoin_geometry::Person]) -> Vec<groupjoin_geometry::Person> {
+    let mut sorted = people.to_vec();
+    sorted.sort_by_key(|p| p.id);
+    sorted
 }

@@ -10,6 +10,7 @@ use crate::{Result, ValidHypothesisParams};
 
 /// Every single-linkage merge (members sorted, in merge order), at most `budget` of them.
 pub fn single_linkage(people: &[Person], budget: usize) -> Vec<Vec<PersonId>> {
+    let people = &crate::by_id(people);
     let n = people.len();
     let mut pairs: Vec<(f64, usize, usize)> = (0..n)
         .flat_map(|i| ((i + 1)..n).map(move |j| (i, j)))

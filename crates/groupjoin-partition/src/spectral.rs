@@ -109,7 +109,8 @@ impl ValidHypothesisParams {
     /// Generates the hypotheses for the people of one scene.
     ///
     /// Fewer than two people give an empty set; people at one and the same spot cannot
-    /// be told apart and stay together.
+    /// be told apart and stay together. The set does not depend on the order in which
+    /// people are listed: they are taken by id.
     ///
     /// # Errors
     /// [`PartitionError::People`] for a person that
@@ -117,6 +118,7 @@ impl ValidHypothesisParams {
     /// repeated id).
     pub fn generate(&self, people: &[Person]) -> Result<HypothesisSet> {
         groupjoin_geometry::validate_people(people)?;
+        let people = &crate::by_id(people);
         let n = people.len();
         let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
         let mut c = Collector { ids: &ids, seen: HashSet::new(), out: Vec::new() };

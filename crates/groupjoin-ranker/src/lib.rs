@@ -3,6 +3,10 @@
 //! batched forward pass, and a topology head says whether the best one is a queue, a
 //! conversation or an audience.
 //!
+//! In the workspace it sits on `groupjoin-geometry`, `groupjoin-social` (`Topology`),
+//! `groupjoin-text` (token states) and `groupjoin-nn`; training data is built by
+//! `groupjoin-data`.
+//!
 //! - [`features`]: robot-frame person and landmark tokens ([`SceneInput`] ->
 //!   [`SceneFeatures`]) and the instruction's token states ([`TextFeatures`]);
 //! - [`model`]: the network ([`Config`], [`GeoEncoder`]) and the dynamic-margin ranking

@@ -3,6 +3,9 @@
 //! truth) and [`JoinResult`] (`groupjoin.result/1`: the grounded group and the joining
 //! poses). Outside tools read and write these exact shapes.
 //!
+//! In the workspace it sits on `groupjoin-geometry` and `groupjoin-social` (whose
+//! [`Topology`] it writes, and whose rules [`Scene::judge`] builds from a scene's truth).
+//!
 //! [`LoadedScene::load`] reads a scene, checks every rule of the format and decodes its
 //! RGB-D images (paths relative to the scene file, 16-bit depth);
 //! [`LoadedScene::place_people`] puts every person on the ground plane, from the given
@@ -32,7 +35,7 @@ pub use error::{FieldError, Result, SceneError};
 pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene, read_json};
 pub use result::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
 pub use scene::{
-    CameraSpec, CircleSpec, Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,
+    CameraSpec, CircleSpec, LandmarkSpec, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,
     Truth, XY,
 };
 

@@ -33,7 +33,7 @@ pub struct Scene {
     pub obstacles: Vec<ObstacleSpec>,
     /// Labelled regions the instruction may refer to.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub landmarks: Vec<Landmark>,
+    pub landmarks: Vec<LandmarkSpec>,
     /// The RGB-D camera, for RGB-D scenes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraSpec>,
@@ -135,14 +135,19 @@ impl ObstacleSpec {
 
 /// A labelled region.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Landmark {
+pub struct LandmarkSpec {
     /// What people call it ("coffee stall").
     pub label: String,
     /// Its outline, counter-clockwise.
     pub polygon: Vec<[f64; 2]>,
 }
 
-impl Landmark {
+impl LandmarkSpec {
+    /// The landmark as the library reads it.
+    pub fn to_landmark(&self) -> groupjoin_geometry::Landmark {
+        groupjoin_geometry::Landmark::new(self.label.clone(), self.vertices())
+    }
+
     /// The outline's vertices.
     pub fn vertices(&self) -> Vec<Point2> {
         points(&self.polygon)

@@ -2,6 +2,9 @@
 //! scenes from the three attention topologies with bystanders, perturbations and random
 //! obstacles; 10,000 train / 2,000 validation).
 //!
+//! In the workspace it sits on `groupjoin-geometry`, `groupjoin-social` (every scene's
+//! joiner is checked against the rules) and `groupjoin-scene` (it writes scene files).
+//!
 //! [`simulate`] makes one `groupjoin.scene/1` scene with truth: a target group
 //! ([`formation`]: queue, conversation or audience) at its landmark, distractor groups at
 //! their own landmarks, bystanders, random obstacles that avoid people, position and
@@ -33,7 +36,7 @@ use std::path::Path;
 
 use groupjoin_geometry::math::{Point2, heading_of};
 use groupjoin_geometry::{Obstacle, Pose2};
-use groupjoin_scene::{Landmark, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth, XY};
+use groupjoin_scene::{LandmarkSpec, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth, XY};
 use rand::seq::SliceRandom;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -301,7 +304,10 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
     scene.landmarks = draft
         .groups
         .iter()
-        .map(|(f, k)| Landmark { label: k.label.to_owned(), polygon: f.landmark.iter().map(|p| [p.x, p.y]).collect() })
+        .map(|(f, k)| LandmarkSpec {
+            label: k.label.to_owned(),
+            polygon: f.landmark.iter().map(|p| [p.x, p.y]).collect(),
+        })
         .collect();
     scene.truth = Some(Truth {
         group: group_ids.clone(),

@@ -3,6 +3,9 @@
 //! by the ranker and the goal decoder (the paper conditions both on the instruction:
 //! sections "Hypothesis Ranking" and "Goal Prediction").
 //!
+//! In the workspace it sits on `groupjoin-nn` only (model directories, the sentence
+//! width).
+//!
 //! [`TextEncoder::from_dir`] loads `config.json`, `model.safetensors` and
 //! `tokenizer.json` from a directory (the shipped copy is `weights/text-encoder/`, f16
 //! weights widened to f32 on load). [`TextEncoder::embed`] gives the sentence embedding
