@@ -52,7 +52,9 @@ pub struct JoinGoal {
     pub hypotheses: Vec<RankedHypothesis>,
     /// The energy-orientation map.
     pub map: EnergyMap,
-    /// The distinct low-energy modes, lowest first.
+    /// The distinct low-energy modes, lowest first. Like the samples, each has passed the
+    /// exact check against the obstacle shapes and everyone's clearance
+    /// ([`groupjoin_goal::clearance`]): moved to free space, or dropped.
     pub modes: Vec<ScoredPose>,
     /// Poses sampled from the map, lowest energy first (repeats allowed).
     pub samples: Vec<ScoredPose>,

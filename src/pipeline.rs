@@ -21,6 +21,7 @@ use std::sync::{Mutex, MutexGuard};
 use std::time::Instant;
 
 use groupjoin_geometry::{Person, PersonId};
+use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
@@ -217,9 +218,13 @@ impl Pipeline {
         };
         let map = self.goal.predict(&input)?;
         drop(gate);
-        let modes = map.modes(opts.modes);
+        // Every pose is checked against the obstacle shapes and people themselves, not
+        // only the map's raster: one that grazes is moved to free space or dropped.
+        let clearance = Clearance::of(&input);
+        let mut modes = clearance.modes(&map, map.modes(opts.modes));
+        modes.sort_by(|a, b| a.energy.total_cmp(&b.energy));
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-        let mut samples = map.sample(opts.samples, &mut rng);
+        let mut samples = clearance.samples(&map, map.sample(opts.samples, &mut rng), &modes);
         samples.sort_by(|a, b| a.energy.total_cmp(&b.energy));
         timing.goal = ms(t);
         Ok(JoinGoal {

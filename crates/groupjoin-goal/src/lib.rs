@@ -11,6 +11,8 @@
 //! - [`energy`]: [`EnergyMap`] with world <-> cell mapping, [`EnergyMap::modes`] and
 //!   [`EnergyMap::sample`];
 //! - [`GoalModel`]: the shipped weights loaded once, `predict` per query;
+//! - [`clearance`]: the exact check of returned poses against obstacle shapes and
+//!   people, which moves a pose to free space or drops it;
 //! - [`regression`]: the paper's per-size regression baseline;
 //! - [`train`]: the decoder's training step on [`groupjoin_nn::train`] (AdamW, checkpoints
 //!   that resume, a per-epoch log, a progress bar).
@@ -31,6 +33,7 @@
 pub use candle_core;
 pub use candle_nn;
 
+pub mod clearance;
 pub mod energy;
 pub mod features;
 pub mod frame;
