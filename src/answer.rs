@@ -10,11 +10,11 @@ use groupjoin_scene::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, T
 pub struct StageTimes {
     /// People placement.
     pub project: f64,
-    /// Candidate generation (0 for [`Pipeline::join_group`]).
+    /// Candidate generation (0 for [`Pipeline::join_group`](crate::Pipeline::join_group)).
     pub hypotheses: f64,
     /// Encoding the instruction and landmark labels.
     pub text: f64,
-    /// Ranking (0 for [`Pipeline::join_group`]).
+    /// Ranking (0 for [`Pipeline::join_group`](crate::Pipeline::join_group)).
     pub ranking: f64,
     /// Goal prediction and pose extraction.
     pub goal: f64,
@@ -44,11 +44,11 @@ impl Default for JoinOptions {
 pub struct JoinGoal {
     /// The grounded group's member ids.
     pub group: Vec<PersonId>,
-    /// Its topology: the ranker's, or `None` from [`Pipeline::join_group`].
+    /// Its topology: the ranker's, or `None` from [`Pipeline::join_group`](crate::Pipeline::join_group).
     pub topology: Option<Topology>,
     /// The ranker's probabilities of queue, conversation, audience.
     pub topology_probs: Option<[f32; Topology::COUNT]>,
-    /// Every candidate with its score, best first (empty from [`Pipeline::join_group`]).
+    /// Every candidate with its score, best first (empty from [`Pipeline::join_group`](crate::Pipeline::join_group)).
     pub hypotheses: Vec<RankedHypothesis>,
     /// The energy-orientation map.
     pub map: EnergyMap,

@@ -22,7 +22,7 @@ pub enum JoinError {
     },
     /// A scene file could not be read.
     #[error(transparent)]
-    Scene(#[from] groupjoin_scene::SceneError),
+    Scene(Box<groupjoin_scene::SceneError>),
     /// The observation or the instruction cannot be answered; `field` names the part
     /// (`people[3]`, `landmarks[0].outline`, `robot_radius`, `instruction`).
     #[error("observation: {field}: {problem}")]
@@ -35,17 +35,37 @@ pub enum JoinError {
     },
     /// Candidate generation failed on valid input (the eigensolver).
     #[error("hypotheses: {0}")]
-    Partition(#[from] groupjoin_partition::PartitionError),
+    Partition(Box<groupjoin_partition::PartitionError>),
     /// The text encoder failed on valid input.
     #[error("instruction: {0}")]
-    Text(#[from] groupjoin_text::TextError),
+    Text(Box<groupjoin_text::TextError>),
     /// Ranking failed on valid input.
     #[error("ranking: {0}")]
-    Ranker(#[from] groupjoin_ranker::RankerError),
+    Ranker(Box<groupjoin_ranker::RankerError>),
     /// Goal prediction failed on valid input.
     #[error("goal: {0}")]
-    Goal(#[from] groupjoin_goal::GoalError),
+    Goal(Box<groupjoin_goal::GoalError>),
 }
+
+// The stages' errors are boxed: they are large and rare, and every `Result` of the
+// facade stays small.
+macro_rules! boxed_from {
+    ($($variant:ident: $source:ty),* $(,)?) => {
+        $(impl From<$source> for JoinError {
+            fn from(e: $source) -> Self {
+                Self::$variant(Box::new(e))
+            }
+        })*
+    };
+}
+
+boxed_from!(
+    Scene: groupjoin_scene::SceneError,
+    Partition: groupjoin_partition::PartitionError,
+    Text: groupjoin_text::TextError,
+    Ranker: groupjoin_ranker::RankerError,
+    Goal: groupjoin_goal::GoalError,
+);
 
 /// What is wrong with one field of an observation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -63,9 +83,9 @@ pub enum ObservationProblem {
     /// A person is unusable.
     #[error("{0}")]
     Person(PersonProblem),
-    /// A box could not be placed from depth.
+    /// A box could not be placed from depth (boxed: it is large and rare).
     #[error("{0}")]
-    Placement(GeometryError),
+    Placement(Box<GeometryError>),
     /// A box was given but the observation has no RGB-D frame.
     #[error("is a box but the observation has no RGB-D frame")]
     NoRgbd,

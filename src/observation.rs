@@ -172,7 +172,7 @@ impl Observation {
                     let field = || format!("people[{i}]");
                     let rgbd = self.rgbd.as_ref().ok_or_else(|| JoinError::observation(field(), P::NoRgbd))?;
                     let placed = place_person(*id, bbox, &rgbd.depth, &rgbd.camera, &self.robot, &rgbd.placement)
-                        .map_err(|e| JoinError::observation(field(), P::Placement(e)))?;
+                        .map_err(|e| JoinError::observation(field(), P::Placement(Box::new(e))))?;
                     Person::new(*id, placed.position, *yaw)
                 }
             });
@@ -181,7 +181,7 @@ impl Observation {
             GeometryError::Person { index, problem, .. } => {
                 JoinError::observation(format!("people[{index}]"), P::Person(problem))
             }
-            other => JoinError::observation("people", P::Placement(other)),
+            other => JoinError::observation("people", P::Placement(Box::new(other))),
         })?;
         self.check_landmarks()?;
         Ok(out)

@@ -1,4 +1,5 @@
-//! The crate's error type.
+//! The crate's error type. Each stage's error is boxed: they are large and rare, and a
+//! `Result` of this crate stays one pointer wide.
 
 /// What can go wrong building data or running an oracle-group predictor.
 #[derive(Debug, thiserror::Error)]
@@ -6,26 +7,46 @@
 pub enum DataError {
     /// A scene cannot be read as the rules need it (no truth, no position, no focal).
     #[error(transparent)]
-    Scene(#[from] groupjoin_scene::SceneError),
+    Scene(Box<groupjoin_scene::SceneError>),
     /// A text could not be encoded.
     #[error("text encoder: {0}")]
-    Text(#[from] groupjoin_text::TextError),
+    Text(Box<groupjoin_text::TextError>),
     /// The goal decoder failed.
     #[error("goal decoder: {0}")]
-    Goal(#[from] groupjoin_goal::GoalError),
+    Goal(Box<groupjoin_goal::GoalError>),
     /// The ranker failed.
     #[error("ranker: {0}")]
-    Ranker(#[from] groupjoin_ranker::RankerError),
+    Ranker(Box<groupjoin_ranker::RankerError>),
     /// The simulator failed.
     #[error("simulator: {0}")]
-    Sim(#[from] groupjoin_sim::SimError),
+    Sim(Box<groupjoin_sim::SimError>),
     /// Candidate generation failed.
     #[error("hypotheses: {0}")]
-    Partition(#[from] groupjoin_partition::PartitionError),
+    Partition(Box<groupjoin_partition::PartitionError>),
     /// The social rules of a group cannot be built.
     #[error("rules: {0}")]
-    Social(#[from] groupjoin_social::SocialError),
+    Social(Box<groupjoin_social::SocialError>),
 }
+
+macro_rules! boxed_from {
+    ($($variant:ident: $source:ty),* $(,)?) => {
+        $(impl From<$source> for DataError {
+            fn from(e: $source) -> Self {
+                Self::$variant(Box::new(e))
+            }
+        })*
+    };
+}
+
+boxed_from!(
+    Scene: groupjoin_scene::SceneError,
+    Text: groupjoin_text::TextError,
+    Goal: groupjoin_goal::GoalError,
+    Ranker: groupjoin_ranker::RankerError,
+    Sim: groupjoin_sim::SimError,
+    Partition: groupjoin_partition::PartitionError,
+    Social: groupjoin_social::SocialError,
+);
 
 /// `Result` with [`DataError`].
 pub type Result<T, E = DataError> = std::result::Result<T, E>;

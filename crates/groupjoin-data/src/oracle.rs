@@ -14,7 +14,7 @@ use crate::{Result, name_hash};
 /// The deterministic oracle-group baselines.
 #[derive(Debug, Clone)]
 pub enum Baseline {
-    /// The handcrafted F-formation rule ([`groupjoin_social::handcrafted`]).
+    /// The handcrafted F-formation rule ([`groupjoin_social::handcrafted()`]).
     Handcrafted,
     /// The per-size regression.
     Regression(Regression),

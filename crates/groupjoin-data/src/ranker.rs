@@ -28,7 +28,7 @@ pub const PERTURBED_NEGATIVES: usize = 6;
 /// Smallest F1 gap between a negative and the truth.
 pub const MIN_NEGATIVE_GAP: f32 = 0.05;
 /// Texts per encoder pass.
-const ENCODE_CHUNK: usize = 64;
+pub const ENCODE_CHUNK: usize = 64;
 
 /// Landmark label embeddings, each label encoded once.
 #[derive(Debug)]
