@@ -13,7 +13,7 @@
 //! - [`rules`]: the [`Judge`] of one context, its [`Verdict`]s and the [`Rule`]s;
 //! - [`group`]: the geometry of formations: centroid, o-space radius, queue direction,
 //!   the canonical group frame;
-//! - [`handcrafted`]: the paper's handcrafted F-formation joiner, a rule-based fallback.
+//! - [`handcrafted`](mod@handcrafted): the paper's handcrafted F-formation joiner, a rule-based fallback.
 //!
 //! ```
 //! use groupjoin_geometry::{math::Point2, Person, Pose2};
