@@ -95,6 +95,14 @@ pub enum ObservationProblem {
         /// How many.
         count: usize,
     },
+    /// More people than the pipeline answers for (see [`crate::MAX_PEOPLE`]).
+    #[error("{count} people in view; at most {max} are answered (keep those within range of the robot)")]
+    TooManyPeople {
+        /// How many.
+        count: usize,
+        /// The bound.
+        max: usize,
+    },
     /// Nobody stands within [`crate::MAX_NEIGHBOUR_SPACING`] of anyone else: no group
     /// can be formed, and positions given in centimetres look exactly like this.
     #[error(

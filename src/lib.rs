@@ -35,7 +35,7 @@ mod pipeline;
 
 pub use answer::{JoinGoal, JoinOptions, StageTimes};
 pub use error::{JoinError, ObservationProblem, Result};
-pub use observation::{Detection, Landmark, MAX_NEIGHBOUR_SPACING, Observation, Rgbd};
+pub use observation::{Detection, Landmark, MAX_NEIGHBOUR_SPACING, MAX_PEOPLE, Observation, Rgbd};
 pub use pipeline::{Pipeline, default_weights_dir, join_goal};
 
 #[cfg(feature = "eval")]

@@ -20,6 +20,13 @@ use crate::error::{JoinError, ObservationProblem, Result};
 /// positions in centimetres show up.
 pub const MAX_NEIGHBOUR_SPACING: f64 = 10.0;
 
+/// The most people one query is answered for. The ranker attends person to person for
+/// every candidate group, so its cost grows like candidates x people^2: 128 people take
+/// about 2.6 s and 1 GB, 208 people 10.6 s and 3.9 GB, and 3,000 would need hundreds of
+/// GB. A crowd beyond this bound is refused with [`ObservationProblem::TooManyPeople`]
+/// before any model runs; keep the people within range of the robot.
+pub const MAX_PEOPLE: usize = 128;
+
 /// A person as the robot's perception reports them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Detection {
@@ -200,7 +207,8 @@ impl Observation {
     }
 }
 
-/// Checks that a group can be formed at all: two people or more, and some pair within
+/// Checks that a group can be formed at all and answered: two people or more, at most
+/// [`MAX_PEOPLE`], and some pair within
 /// [`MAX_NEIGHBOUR_SPACING`] of each other (positions in centimetres fail here).
 ///
 /// # Errors
@@ -208,6 +216,10 @@ impl Observation {
 pub(crate) fn check_groupable(people: &[Person]) -> Result<()> {
     if people.len() < 2 {
         return Err(JoinError::observation("people", ObservationProblem::TooFewPeople { count: people.len() }));
+    }
+    if people.len() > MAX_PEOPLE {
+        let problem = ObservationProblem::TooManyPeople { count: people.len(), max: MAX_PEOPLE };
+        return Err(JoinError::observation("people", problem));
     }
     // A grid of cells as wide as the limit: a pair within it shares or neighbours a cell,
     // so the check is linear in the number of people.

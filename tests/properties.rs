@@ -158,3 +158,26 @@ fn result_poses_are_lowest_energy_first() {
     assert!(energies.windows(2).all(|w| w[0] <= w[1]), "{energies:?}");
     assert_eq!(result.poses.len(), JoinOptions::default().samples);
 }
+
+#[test]
+fn a_crowd_beyond_the_bound_is_refused_by_name_not_aborted() {
+    // 3,000 people on a 0.9 m grid: the ranker alone would need hundreds of GB.
+    let people: Vec<Person> = (0..3000)
+        .map(|i| Person::new(i, Point2::new(f64::from(i % 60) * 0.9, f64::from(i / 60) * 0.9), None))
+        .collect();
+    let err = pipeline().join_goal(&Observation::top_down(Pose2::identity(), people), "Join the queue.").unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            JoinError::Observation {
+                problem: ObservationProblem::TooManyPeople { count: 3000, max: groupjoin::MAX_PEOPLE },
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let at_bound: Vec<Person> = (0..groupjoin::MAX_PEOPLE as u32)
+        .map(|i| Person::new(i, Point2::new(f64::from(i % 16) * 2.0, f64::from(i / 16) * 2.0), None))
+        .collect();
+    assert!(pipeline().join_goal(&Observation::top_down(Pose2::identity(), at_bound), "Join the queue.").is_ok());
+}
