@@ -13,7 +13,7 @@
 //! per query against 35 ms alone, with no gain in throughput. The pipeline therefore lets
 //! one query at a time into its model passes; placement, candidate generation and pose
 //! extraction run concurrently. Throughput with several threads is that of one thread
-//! (`benches/pipeline.rs`, `shared/4 threads`). To serve many robots from one process, set
+//! (`benches/pipeline.rs`, group `pipeline shared`). To serve many robots from one process, set
 //! `RAYON_NUM_THREADS=1` and give each thread its own `Pipeline`.
 
 use std::path::{Path, PathBuf};
