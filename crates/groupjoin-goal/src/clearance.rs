@@ -8,7 +8,7 @@
 
 use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::{Obstacle, Pose2};
-use groupjoin_social::rules::PERSON_CLEARANCE;
+use groupjoin_social::rules::is_clear;
 
 use crate::{EnergyMap, GoalInput, ScoredPose};
 
@@ -25,7 +25,7 @@ pub struct Clearance<'a> {
 
 impl<'a> Clearance<'a> {
     /// The obstacles at the robot's radius, and everyone (members and others) at
-    /// [`PERSON_CLEARANCE`], of a query.
+    /// [`PERSON_CLEARANCE`](groupjoin_social::rules::PERSON_CLEARANCE), of a query.
     pub fn of(input: &GoalInput<'a>) -> Self {
         let people = input.members.iter().chain(input.others).map(|p| p.position).collect();
         Self { obstacles: input.obstacles, people, robot_radius: input.robot_radius }
@@ -34,8 +34,7 @@ impl<'a> Clearance<'a> {
     /// Whether a robot centred at `p` touches no obstacle and keeps its distance from
     /// everyone.
     pub fn is_free(&self, p: &Point2) -> bool {
-        self.obstacles.iter().all(|o| o.distance(p) >= self.robot_radius)
-            && self.people.iter().all(|q| (q - p).norm() >= PERSON_CLEARANCE)
+        is_clear(p, self.obstacles, self.robot_radius, self.people.iter().copied())
     }
 
     /// The pose, or the nearest free cell centre of `map` within [`MAX_SHIFT`] (with that
@@ -85,6 +84,7 @@ mod tests {
     use super::*;
     use groupjoin_geometry::MapFrame;
     use groupjoin_geometry::Person;
+    use groupjoin_social::rules::PERSON_CLEARANCE;
 
     /// A 64 x 64 map of 0.1 m cells around the origin, every cell free, the energy lowest
     /// at `low`.

@@ -39,8 +39,8 @@ pub const MEMBER_UNKNOWN_FACING: u32 = 2;
 pub const BYSTANDER_UNKNOWN_FACING: u32 = 3;
 /// Number of membership codes: the rows of the membership embedding.
 pub const MEMBERSHIP_CODES: usize = 4;
-/// Clearance from people that makes a cell blocked, metres.
-pub const PERSON_CLEARANCE: f64 = 0.4;
+/// Clearance from people that makes a cell blocked, metres: the rules' own.
+pub const PERSON_CLEARANCE: f64 = groupjoin_social::rules::PERSON_CLEARANCE;
 
 /// What the goal decoder is told about one query.
 #[derive(Debug, Clone, Copy)]

@@ -113,13 +113,7 @@ impl JoinContext {
 
     /// Whether a robot at `p` keeps clear of every obstacle and every person.
     pub fn is_free(&self, p: &Point2) -> bool {
-        self.obstacles.iter().all(|o| o.distance(p) >= self.robot_radius)
-            && self
-                .group
-                .members
-                .iter()
-                .map(|m| m.position)
-                .chain(self.others.iter().map(|o| o.position))
-                .all(|q| (q - p).norm() >= rules::PERSON_CLEARANCE)
+        let people = self.group.members.iter().chain(&self.others).map(|m| m.position);
+        rules::is_clear(p, &self.obstacles, self.robot_radius, people)
     }
 }

@@ -26,6 +26,19 @@ pub const LINE_OF_SIGHT: f64 = 0.3;
 /// A viewer's line of sight to the focal point must stay this far from the pose.
 pub const VIEW_CLEARANCE: f64 = 0.35;
 
+/// Whether a robot of `robot_radius` centred at `p` keeps clear of every obstacle and
+/// stays [`PERSON_CLEARANCE`] from everyone in `people`: the free-space part of the rules,
+/// which the handcrafted joiner and the goal decoder's final check use as well.
+pub fn is_clear(
+    p: &Point2,
+    obstacles: &[Obstacle],
+    robot_radius: f64,
+    people: impl IntoIterator<Item = Point2>,
+) -> bool {
+    obstacles.iter().all(|o| o.distance(p) >= robot_radius)
+        && people.into_iter().all(|q| (q - p).norm() >= PERSON_CLEARANCE)
+}
+
 /// Which rule a pose broke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
