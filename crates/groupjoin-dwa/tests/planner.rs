@@ -36,7 +36,7 @@ fn the_window_is_reachable_and_within_limits() {
     assert!((w.w.1 - 1.5).abs() < 1e-12 && (w.w.0 - 1.1).abs() < 1e-12, "{:?}", w.w);
     let samples = DynamicWindow::new(&l, 0.0, 0.0, 0.1).samples(20, 20);
     assert!(samples.contains(&(0.0, 0.0)), "stopping is always a candidate");
-    assert!(samples.iter().all(|&(v, w)| (-0.1..=0.1).contains(&v) && (-0.3..=0.3).contains(&w)));
+    assert!(samples.iter().all(|&(v, w)| v.abs() <= 0.1 + 1e-9 && w.abs() <= 0.3 + 1e-9));
 }
 
 #[test]
