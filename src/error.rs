@@ -45,6 +45,19 @@ pub enum JoinError {
     /// Goal prediction failed on valid input.
     #[error("goal: {0}")]
     Goal(Box<groupjoin_goal::GoalError>),
+    /// The local planner refused its parameters or input.
+    #[error("planner: {0}")]
+    Planner(Box<groupjoin_dwa::DwaError>),
+    /// A session or trial parameter is out of range.
+    #[error("config: {field} = {value} is invalid: {reason}")]
+    Config {
+        /// The parameter (`session.keep_radius`, `trial.step`).
+        field: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
 }
 
 // The stages' errors are boxed: they are large and rare, and every `Result` of the
@@ -65,6 +78,7 @@ boxed_from!(
     Text: groupjoin_text::TextError,
     Ranker: groupjoin_ranker::RankerError,
     Goal: groupjoin_goal::GoalError,
+    Planner: groupjoin_dwa::DwaError,
 );
 
 /// What is wrong with one field of an observation.

@@ -33,6 +33,9 @@ use crate::answer::{JoinGoal, JoinOptions, StageTimes};
 use crate::error::{JoinError, ObservationProblem, Result};
 use crate::observation::{Observation, check_groupable};
 
+/// Instructions whose encodings are kept.
+const INSTRUCTION_CACHE: usize = 8;
+
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
@@ -45,6 +48,9 @@ pub struct Pipeline {
     goal: GoalModel,
     hypotheses: ValidHypothesisParams,
     labels: EmbeddingCache,
+    /// The last few instructions' encodings: a robot repeats one instruction frame after
+    /// frame ([`crate::JoinSession`]), and the encoder is a fifth of a query.
+    instructions: Mutex<Vec<(String, TextEncoding)>>,
     /// One query at a time in the model passes (see the module docs).
     models: Mutex<()>,
 }
@@ -76,6 +82,7 @@ impl Pipeline {
             goal,
             hypotheses: HypothesisParams::new().check().expect("the defaults are valid"),
             labels: EmbeddingCache::default(),
+            instructions: Mutex::new(Vec::new()),
             models: Mutex::new(()),
         }
     }
@@ -147,10 +154,18 @@ impl Pipeline {
         Ok(goal)
     }
 
-    /// The instruction's encoding and the landmarks' inputs, labels from the cache.
+    /// The instruction's encoding and the landmarks' inputs, both from their caches when
+    /// seen before.
     fn encode(&self, observation: &Observation, text: &str) -> Result<(TextEncoding, Vec<LandmarkInput>)> {
         let labels: Vec<&str> = observation.landmarks.iter().map(|l| l.label.as_str()).collect();
-        let (instruction, embedded) = self.labels.encode_with_labels(&self.text, text, &labels)?;
+        let (instruction, embedded) = match self.cached_instruction(text) {
+            Some(instruction) => (instruction, self.labels.embed_all(&self.text, &labels)?),
+            None => {
+                let (instruction, embedded) = self.labels.encode_with_labels(&self.text, text, &labels)?;
+                self.remember_instruction(text, &instruction);
+                (instruction, embedded)
+            }
+        };
         let landmarks = observation
             .landmarks
             .iter()
@@ -158,6 +173,29 @@ impl Pipeline {
             .map(|(l, label_embedding)| LandmarkInput { label_embedding, outline: l.outline.clone() })
             .collect();
         Ok((instruction, landmarks))
+    }
+
+    fn cached_instruction(&self, text: &str) -> Option<TextEncoding> {
+        let cache = self.instructions.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        cache.iter().find(|(t, _)| t == text).map(|(_, e)| e.clone())
+    }
+
+    fn remember_instruction(&self, text: &str, encoding: &TextEncoding) {
+        let mut cache = self.instructions.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if cache.len() >= INSTRUCTION_CACHE {
+            cache.remove(0);
+        }
+        cache.push((text.to_owned(), encoding.clone()));
+    }
+
+    /// The instruction's sentence embedding, from the cache when seen before.
+    fn embed_instruction(&self, text: &str) -> Result<Vec<f32>> {
+        if let Some(e) = self.cached_instruction(text) {
+            return Ok(e.embedding);
+        }
+        let encoding = self.text.encode(text)?;
+        self.remember_instruction(text, &encoding);
+        Ok(encoding.embedding)
     }
 
     /// Predicts where to join a group the caller already knows (the oracle-group entry
@@ -181,7 +219,7 @@ impl Pipeline {
         timing.project = ms(t);
         let gate = self.models();
         let t = Instant::now();
-        let embedding = self.text.embed(text)?;
+        let embedding = self.embed_instruction(text)?;
         timing.text = ms(t);
         let mut goal = self.goal_for(observation, &people, group, &embedding, opts, timing, gate)?;
         goal.timing.total = ms(start);

@@ -66,7 +66,7 @@ fn queue_coffee_rgbd() -> Sample {
         .zip(&cylinders)
         .map(|(&(id, _, _, yaw, _), c)| {
             let b = cylinder_bbox(&camera, &robot, c, 4.0).expect("every sample person is in view");
-            PersonSpec { id, x: None, y: None, yaw, bbox: Some([b.u0, b.v0, b.u1, b.v1]) }
+            PersonSpec { id, x: None, y: None, yaw, bbox: Some([b.u0, b.v0, b.u1, b.v1]), path: Vec::new() }
         })
         .collect();
     let mut scene = Scene::new(

@@ -99,6 +99,14 @@ pub(crate) enum EvalCommand {
         #[arg(long, value_delimiter = ',', default_values_t = [0.0, 0.25, 0.5, 0.75, 1.0])]
         weights: Vec<f64>,
     },
+    /// Closed-loop navigation on the seeded scenario suite (static queue, dynamic queue,
+    /// conversation, audience, passer-by, narrow passage), the method next to its
+    /// baselines on the same trials: SR, CR, NT and PSV per scenario and overall, as
+    /// Markdown.
+    Navigation(crate::navigate::SuiteArgs),
+    /// One online session over a long noisy stream of frames (dropouts, id swaps, people
+    /// coming and going): failures, goal switches and memory, as one JSON line.
+    Soak(crate::navigate::SoakArgs),
 }
 
 pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
@@ -111,6 +119,8 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
         }
         EvalCommand::Loo { data, write, model, weights } => eval_loo(&data, write.as_deref(), model, &weights),
         EvalCommand::ValidityMap { scenes, out } => validity_maps(&scenes, &out),
+        EvalCommand::Navigation(args) => crate::navigate::suite_cmd(&args),
+        EvalCommand::Soak(args) => crate::navigate::soak_cmd(&args),
         EvalCommand::Hypotheses { data, intervals, weights } => {
             let datasets = Dataset::load_dir(&data)?;
             let (mut all, mut sweep) = (Vec::new(), Vec::new());

@@ -8,6 +8,7 @@
 mod evaluate;
 mod grounding;
 mod join;
+mod navigate;
 mod train;
 
 use std::path::{Path, PathBuf};
@@ -59,6 +60,12 @@ enum Command {
     /// fails is reported on standard error; the others still run and the exit status is
     /// non-zero at the end.
     Join(join::JoinArgs),
+    /// Drive to each scene's group in closed loop: perceive the people (moving along
+    /// their path where given), ground the group, keep the goal current with the online
+    /// rule and drive with the DWA planner until it stops or --max-time runs out. One
+    /// groupjoin.trajectory/1 JSON line per scene, in order; a scene that fails is
+    /// reported on standard error and the others still run.
+    Navigate(navigate::NavigateArgs),
     /// Fit a model on simulated scenes.
     #[command(subcommand)]
     Train(train::TrainCommand),
@@ -111,6 +118,7 @@ fn main() -> ExitCode {
         Command::Hypotheses { scenes } => Ok(join::hypotheses_cmd(&scenes)),
         Command::Simulate { count, seed, out, prefix } => simulate(count, seed, &out, &prefix),
         Command::Join(args) => join::join_cmd(&args),
+        Command::Navigate(args) => navigate::navigate_cmd(&args),
         Command::Train(command) => train::run(command),
         Command::Eval(command) => evaluate::run(command),
     };

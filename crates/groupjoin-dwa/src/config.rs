@@ -111,8 +111,9 @@ pub struct DwaConfig {
     pub path_resolution: f64,
     /// The most cells of the global path's grid (default `250_000`).
     pub path_cell_budget: usize,
-    /// The people-aware critics and keep-outs are applied (default `true`); `false` is
-    /// DWB's critics alone.
+    /// People's motion is predicted and the personal-space critic and keep-outs apply
+    /// (default `true`); `false` is DWB's critics alone, people as obstacles where they
+    /// stand.
     pub people_aware: bool,
     /// Critic weights.
     pub scales: CriticScales,
@@ -151,9 +152,9 @@ fn check(field: &'static str, value: f64, ok: bool, reason: &'static str) -> Res
 }
 
 impl DwaConfig {
-    /// DWB's critics only: no personal space, no person keep-outs beyond the collision
-    /// margin, no formation keep-outs. The baseline the people-aware planner is compared
-    /// with.
+    /// DWB's critics only: people are obstacles where they stand now (no prediction),
+    /// with no personal space and no formation keep-outs. The baseline the people-aware
+    /// planner is compared with.
     pub fn dwb_only(mut self) -> Self {
         self.people_aware = false;
         self

@@ -266,8 +266,10 @@ fn screen(r: &mut Rollout, ctx: &CriticContext<'_>) -> bool {
     for (k, pose) in r.poses.iter().enumerate() {
         let p = pose.position();
         let t = r.time(k);
+        // DWB sees people as obstacles where they are; the people-aware planner predicts.
+        let t_pred = if c.people_aware { t } else { 0.0 };
         for a in ctx.people {
-            let d = (p - a.at(t)).norm();
+            let d = (p - a.at(t_pred)).norm();
             if d < limit && d < (start - a.position).norm() - 1e-9 {
                 return false;
             }

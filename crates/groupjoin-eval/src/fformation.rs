@@ -158,6 +158,7 @@ pub fn leave_one_out_scenes(dataset: &Dataset) -> Vec<groupjoin_scene::Scene> {
                         y: Some(p.position.y * CM),
                         yaw: p.yaw,
                         bbox: None,
+                        path: Vec::new(),
                     })
                     .collect();
                 let rest: Vec<PersonId> = group.iter().copied().filter(|id| *id != held.id).collect();

@@ -8,6 +8,7 @@
 //! - [`table`]: validity rates over K samples in the paper's Table II layout (the rules
 //!   themselves are `groupjoin-social`'s, which every crate shares);
 //! - [`poses`]: scoring joining poses of any method or result file over scene sets;
+//! - [`navigation`]: closed-loop trials' SR, CR, NT and PSV;
 //! - [`picture`]: validity maps, energy maps and scene drawings as PNG;
 //! - [`hypotheses`]: hypothesis recall of the spectral generator and its references
 //!   (connected components at the same budget, the exhaustive ceiling).
@@ -22,6 +23,7 @@ pub mod fformation;
 pub mod grounding;
 pub mod groups;
 pub mod hypotheses;
+pub mod navigation;
 pub mod picture;
 pub mod poses;
 pub mod table;

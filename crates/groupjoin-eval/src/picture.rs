@@ -221,3 +221,40 @@ pub fn energy_map(scene: &Scene, members: &[u32], map: &EnergyLayer<'_>, poses: 
     }
     canvas.save(path)
 }
+
+/// Draws a closed-loop trial: the scene as it ends (members of the final truth blue),
+/// everyone's trace (moving people as light-blue lines), the robot's path (black, red
+/// where someone was inside its personal margin), every adopted goal (orange, the last
+/// one green) and the robot at its final pose. `people[k]` are everyone's positions at
+/// state `k`, as [`crate::navigation::score_trial`] reads them.
+pub fn trial_picture(scene: &Scene, trajectory: &groupjoin_scene::Trajectory, people: &[Vec<Point2>], path: &Path) -> Result<()> {
+    let end = scene.at_time(trajectory.time_s, true);
+    let mut pts: Vec<Point2> = trajectory.states.iter().map(|s| Point2::new(s.x, s.y)).collect();
+    pts.extend(people.iter().flatten().copied());
+    pts.extend(end.people.iter().filter_map(|p| p.position()));
+    pts.extend(scene.landmarks.iter().flat_map(|l| l.vertices()));
+    let mut canvas = Canvas::around(&pts, 1.0);
+    let members = end.truth.as_ref().map(|t| t.group.clone()).unwrap_or_default();
+    let mut robot_at_end = end.clone();
+    robot_at_end.robot.x = trajectory.final_pose.x;
+    robot_at_end.robot.y = trajectory.final_pose.y;
+    robot_at_end.robot.yaw = trajectory.final_pose.yaw;
+    for pair in people.windows(2) {
+        for (a, b) in pair[0].iter().zip(&pair[1]) {
+            canvas.line(a, b, 0.03, [150, 190, 240]);
+        }
+    }
+    canvas.scene(&robot_at_end, &members);
+    let r = scene.robot.radius + crate::navigation::PERSONAL_MARGIN;
+    for (k, pair) in trajectory.states.windows(2).enumerate() {
+        let (a, b) = (Point2::new(pair[0].x, pair[0].y), Point2::new(pair[1].x, pair[1].y));
+        let close = people.get(k).is_some_and(|v| v.iter().any(|q| (q - a).norm() < r));
+        canvas.line(&a, &b, 0.04, if close { [220, 30, 30] } else { [0, 0, 0] });
+    }
+    let n = trajectory.goal_updates.len();
+    for (i, g) in trajectory.goal_updates.iter().enumerate() {
+        let color = if i + 1 == n { [30, 170, 60] } else { [240, 150, 20] };
+        canvas.pose(&Pose2::new(g.x, g.y, g.yaw), 0.12, color);
+    }
+    canvas.save(path)
+}

@@ -190,6 +190,15 @@ fn append_log(path: &Path, line: &serde_json::Value) -> Result<()> {
     writeln!(log, "{line}").map_err(NnError::io(path))
 }
 
+/// A progress bar over `len` items of `unit` with rate and ETA, for any long run (the
+/// training loop's own, evaluation suites); hidden when stderr is not a terminal.
+pub fn progress_bar(len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    let template = format!("[{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}}");
+    bar.set_style(ProgressStyle::with_template(&template).expect("a valid template").progress_chars("=> "));
+    bar
+}
+
 fn progress(batches: usize, epoch: usize, epochs: usize) -> ProgressBar {
     let bar = ProgressBar::new(batches as u64);
     let style = ProgressStyle::with_template(

@@ -29,6 +29,7 @@ mod error;
 mod load;
 mod result;
 mod scene;
+mod trajectory;
 mod truth;
 
 pub use error::{FieldError, Result, SceneError};
@@ -36,8 +37,9 @@ pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene, read_jso
 pub use result::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
 pub use scene::{
     CameraSpec, CircleSpec, LandmarkSpec, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,
-    Truth, XY,
+    Truth, Waypoint, XY,
 };
+pub use trajectory::{GoalUpdate, NavTiming, StateRecord, TRAJECTORY_SCHEMA, Trajectory};
 
 /// The types most users need.
 pub mod prelude {

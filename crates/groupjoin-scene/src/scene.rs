@@ -49,6 +49,11 @@ pub struct Scene {
     /// Ground truth for evaluation; never read by the pipeline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truth: Option<Truth>,
+    /// The truth at the end of a trial where the group changes while the robot
+    /// approaches (someone joins the end of the queue); without it `truth` holds
+    /// throughout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth_final: Option<Truth>,
 }
 
 /// The robot's pose and footprint.
@@ -77,7 +82,7 @@ impl RobotSpec {
 }
 
 /// A detected person.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PersonSpec {
     /// Unique id within the scene.
     pub id: PersonId,
@@ -93,6 +98,24 @@ pub struct PersonSpec {
     /// `[u0, v0, u1, v1]` in the RGB image.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bbox: Option<[f64; 4]>,
+    /// Timed waypoints the person follows ("Moving people" in `scene-format.md`):
+    /// linearly interpolated, the last one held afterwards; before the first one the
+    /// person stands at `x`, `y`, `yaw`. Readers that do not simulate time ignore it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub path: Vec<Waypoint>,
+}
+
+/// One timed waypoint of a moving person.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Waypoint {
+    /// Time since the start of the trial, s.
+    pub t: f64,
+    /// x, metres.
+    pub x: f64,
+    /// y, metres.
+    pub y: f64,
+    /// Facing, radians.
+    pub yaw: f64,
 }
 
 impl PersonSpec {
@@ -269,6 +292,7 @@ impl Scene {
             depth: None,
             depth_scale: None,
             truth: None,
+            truth_final: None,
         }
     }
 
@@ -332,6 +356,7 @@ impl Scene {
                     ));
                 }
             }
+            validate_path(i, &p.path)?;
             if p.position().is_none() && !(p.bbox.is_some() && self.depth.is_some()) {
                 return Err(FieldError::new(
                     format!("people[{i}]"),
@@ -362,7 +387,10 @@ impl Scene {
             Obstacle::polygon(l.vertices()).map_err(|e| FieldError::new(field, e.to_string()))?;
         }
         if let Some(truth) = &self.truth {
-            self.validate_truth(truth)?;
+            self.validate_truth("truth", truth)?;
+        }
+        if let Some(truth) = &self.truth_final {
+            self.validate_truth("truth_final", truth)?;
         }
         Ok(())
     }
@@ -398,37 +426,52 @@ impl Scene {
         Ok(())
     }
 
-    fn validate_truth(&self, truth: &Truth) -> Result<(), FieldError> {
+    fn validate_truth(&self, name: &str, truth: &Truth) -> Result<(), FieldError> {
         if truth.group.is_empty() {
-            return Err(FieldError::new("truth.group", "is empty"));
+            return Err(FieldError::new(format!("{name}.group"), "is empty"));
         }
         let ids: HashMap<PersonId, ()> = self.people.iter().map(|p| (p.id, ())).collect();
         let mut seen = HashMap::new();
         for (i, id) in truth.group.iter().enumerate() {
             if !ids.contains_key(id) {
-                return Err(FieldError::new(format!("truth.group[{i}]"), format!("no person has id {id}")));
+                return Err(FieldError::new(format!("{name}.group[{i}]"), format!("no person has id {id}")));
             }
             if seen.insert(*id, ()).is_some() {
-                return Err(FieldError::new(format!("truth.group[{i}]"), format!("id {id} is listed twice")));
+                return Err(FieldError::new(format!("{name}.group[{i}]"), format!("id {id} is listed twice")));
             }
         }
         if let Some(head) = truth.queue_head
             && truth.group.first() != Some(&head)
         {
-            return Err(FieldError::new("truth.queue_head", "must be the first member of truth.group"));
+            return Err(FieldError::new(format!("{name}.queue_head"), format!("must be the first member of {name}.group")));
         }
         if let Some(f) = truth.focal {
-            finite("truth.focal.x", f.x)?;
-            finite("truth.focal.y", f.y)?;
+            finite(format!("{name}.focal.x"), f.x)?;
+            finite(format!("{name}.focal.y"), f.y)?;
         }
         if let Some(j) = truth.joiner {
-            finite("truth.joiner.x", j.x)?;
-            finite("truth.joiner.y", j.y)?;
-            finite("truth.joiner.yaw", j.yaw)?;
+            finite(format!("{name}.joiner.x"), j.x)?;
+            finite(format!("{name}.joiner.y"), j.y)?;
+            finite(format!("{name}.joiner.yaw"), j.yaw)?;
         }
         if truth.topology == Topology::Audience && truth.focal.is_none() {
-            return Err(FieldError::new("truth.focal", "an audience needs a focal point"));
+            return Err(FieldError::new(format!("{name}.focal"), "an audience needs a focal point"));
         }
         Ok(())
     }
+}
+
+fn validate_path(i: usize, path: &[Waypoint]) -> Result<(), FieldError> {
+    let mut last = f64::NEG_INFINITY;
+    for (j, w) in path.iter().enumerate() {
+        let field = format!("people[{i}].path[{j}]");
+        for (name, v) in [("t", w.t), ("x", w.x), ("y", w.y), ("yaw", w.yaw)] {
+            finite(format!("{field}.{name}"), v)?;
+        }
+        if w.t < 0.0 || w.t < last {
+            return Err(FieldError::new(format!("{field}.t"), format!("{} is before the previous waypoint or negative", w.t)));
+        }
+        last = w.t;
+    }
+    Ok(())
 }
