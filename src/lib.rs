@@ -39,7 +39,7 @@ pub use answer::{JoinGoal, JoinOptions, StageTimes};
 pub use error::{JoinError, ObservationProblem, Result};
 pub use observation::{Detection, Landmark, MAX_NEIGHBOUR_SPACING, MAX_PEOPLE, Observation, Rgbd};
 pub use pipeline::{Pipeline, default_weights_dir, join_goal};
-pub use session::{GoalSwitch, JoinSession, SessionConfig, SwitchReason, keepouts_of};
+pub use session::{GoalSwitch, JoinSession, OnlineRule, SessionConfig, SwitchReason, keepouts_of};
 
 pub use groupjoin_dwa as dwa;
 #[cfg(feature = "eval")]

@@ -146,9 +146,8 @@ pub struct JoinSession<'p> {
     config: SessionConfig,
     options: JoinOptions,
     known_group: Option<Vec<PersonId>>,
-    membership: Option<Vec<PersonId>>,
+    rule: OnlineRule,
     topology: Option<Topology>,
-    pending: Option<(Vec<PersonId>, usize)>,
     goal: Option<Pose2>,
     switches: VecDeque<GoalSwitch>,
     switch_count: usize,
@@ -190,9 +189,8 @@ impl<'p> JoinSession<'p> {
             config,
             options: JoinOptions { modes: config.top_k.max(1), samples: 0, seed: 0 },
             known_group: None,
-            membership: None,
+            rule: OnlineRule::new(&config),
             topology: None,
-            pending: None,
             goal: None,
             switches: VecDeque::new(),
             switch_count: 0,
@@ -217,7 +215,7 @@ impl<'p> JoinSession<'p> {
 
     /// The adopted membership.
     pub fn group(&self) -> &[PersonId] {
-        self.membership.as_deref().unwrap_or(&[])
+        self.rule.membership()
     }
 
     /// The adopted group's topology, when the ranker gave one.
@@ -279,37 +277,12 @@ impl<'p> JoinSession<'p> {
     }
 
     fn update(&mut self, t: f64, answer: &JoinGoal) -> Option<GoalSwitch> {
-        let mut members = answer.group.clone();
-        members.sort_unstable();
-        let best = answer.best()?.pose;
-        let switch = |reason, members: Vec<PersonId>| GoalSwitch { t, goal: best, reason, group: members };
-        let Some(current) = &self.membership else {
-            self.membership = Some(members.clone());
-            self.topology = answer.topology;
-            return Some(switch(SwitchReason::Initial, members));
-        };
-        if *current == members {
-            self.pending = None;
-            let goal = self.goal?;
-            let near = answer
-                .modes
-                .iter()
-                .take(self.config.top_k)
-                .any(|m| (m.pose.position() - goal.position()).norm() <= self.config.keep_radius);
-            return (!near).then(|| switch(SwitchReason::Drift, members));
-        }
-        let count = match &self.pending {
-            Some((pending, n)) if *pending == members => n + 1,
-            _ => 1,
-        };
-        if count >= self.config.persistence {
-            self.pending = None;
-            self.membership = Some(members.clone());
+        let modes: Vec<Pose2> = answer.modes.iter().map(|m| m.pose).collect();
+        let switch = self.rule.update(t, &answer.group, &modes)?;
+        if matches!(switch.reason, SwitchReason::Initial | SwitchReason::Membership) {
             self.topology = answer.topology.or(self.topology);
-            return Some(switch(SwitchReason::Membership, members));
         }
-        self.pending = Some((members, count));
-        None
+        Some(switch)
     }
 
     fn record(&mut self, s: GoalSwitch) {
@@ -325,6 +298,7 @@ impl<'p> JoinSession<'p> {
     /// [`SwitchReason::Manual`] switch.
     pub fn set_goal(&mut self, t: f64, goal: Pose2) {
         let group = self.group().to_vec();
+        self.rule.goal = Some(goal);
         self.record(GoalSwitch { t, goal, reason: SwitchReason::Manual, group });
     }
 
@@ -391,6 +365,83 @@ impl<'p> JoinSession<'p> {
         let members: Vec<Point2> =
             self.group().iter().filter_map(|id| self.tracks.get(id)).map(|t| t.position(false)).collect();
         keepouts_of(self.topology, &members, self.robot_radius)
+    }
+}
+
+/// The online update rule alone, without models: what [`JoinSession`] applies to each
+/// answer. Feed it each frame's grounded members and its lowest-energy poses.
+#[derive(Debug, Clone)]
+pub struct OnlineRule {
+    keep_radius: f64,
+    top_k: usize,
+    persistence: usize,
+    membership: Option<Vec<PersonId>>,
+    pending: Option<(Vec<PersonId>, usize)>,
+    goal: Option<Pose2>,
+}
+
+impl OnlineRule {
+    /// The rule with `config`'s radius, candidate count and persistence.
+    pub fn new(config: &SessionConfig) -> Self {
+        Self {
+            keep_radius: config.keep_radius,
+            top_k: config.top_k,
+            persistence: config.persistence,
+            membership: None,
+            pending: None,
+            goal: None,
+        }
+    }
+
+    /// The adopted membership, sorted.
+    pub fn membership(&self) -> &[PersonId] {
+        self.membership.as_deref().unwrap_or(&[])
+    }
+
+    /// The current goal.
+    pub fn goal(&self) -> Option<Pose2> {
+        self.goal
+    }
+
+    /// One frame: `group` as grounded (any order) and `modes`, lowest energy first.
+    /// Returns the switch it makes, if any. A frame without modes changes nothing.
+    pub fn update(&mut self, t: f64, group: &[PersonId], modes: &[Pose2]) -> Option<GoalSwitch> {
+        let mut members = group.to_vec();
+        members.sort_unstable();
+        let best = *modes.first()?;
+        let switch = |reason, group: Vec<PersonId>| Some(GoalSwitch { t, goal: best, reason, group });
+        let decided = match (&self.membership, self.goal) {
+            (None, _) | (_, None) => {
+                self.membership = Some(members.clone());
+                switch(SwitchReason::Initial, members)
+            }
+            (Some(current), Some(goal)) if *current == members => {
+                self.pending = None;
+                let near = modes
+                    .iter()
+                    .take(self.top_k)
+                    .any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
+                if near { None } else { switch(SwitchReason::Drift, members) }
+            }
+            _ => {
+                let count = match &self.pending {
+                    Some((pending, n)) if *pending == members => n + 1,
+                    _ => 1,
+                };
+                if count >= self.persistence {
+                    self.pending = None;
+                    self.membership = Some(members.clone());
+                    switch(SwitchReason::Membership, members)
+                } else {
+                    self.pending = Some((members, count));
+                    None
+                }
+            }
+        };
+        if let Some(s) = &decided {
+            self.goal = Some(s.goal);
+        }
+        decided
     }
 }
 

@@ -9,7 +9,7 @@
 //! - perception has a range, a field of view, position and heading noise and dropouts;
 //!   people are tracked at the control rate and grounded at [`Perception::rate`];
 //! - the pipeline's measured latency is applied as a delay: a frame's answer takes
-//!   effect only once the query would have finished.
+//!   effect only once the query would have finished, rounded up to whole control steps.
 
 mod crowd;
 #[cfg(feature = "sim")]
@@ -53,7 +53,8 @@ pub struct Perception {
     pub dropout: f64,
     /// Grounding queries per second (default `2`); people are tracked every step.
     pub rate: f64,
-    /// The delay of a grounding answer, s; `None` uses the measured wall time.
+    /// The delay of a grounding answer, s; `None` uses the measured wall time of the
+    /// previous query. Either way it is rounded up to whole control steps (at least one).
     pub latency: Option<f64>,
 }
 
@@ -337,7 +338,10 @@ impl<'a, 'p> Run<'a, 'p> {
             let mut observation = self.base.clone();
             observation.robot = state.pose;
             observation.people = people.into_iter().map(crate::Detection::Tracked).collect();
-            let ready = t + self.cfg.perception.latency.unwrap_or(self.latency);
+            // The delay in whole control steps: a measured latency under one step (the
+            // usual 20 to 60 ms) always delays by one, so runs repeat exactly.
+            let delay = self.cfg.perception.latency.unwrap_or(self.latency);
+            let ready = t + (delay / self.cfg.step).ceil().max(1.0) * self.cfg.step;
             self.queued = Some(Queued { captured: t, ready, observation });
         }
         if self.queued.as_ref().is_some_and(|q| t + 1e-9 >= q.ready) {
