@@ -197,3 +197,43 @@ fn join_works_from_a_folder_outside_the_checkout() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(&elsewhere.path().join("text-encoder").display().to_string()), "{err}");
 }
+
+#[test]
+fn navigate_answers_every_scene_with_a_trajectory_and_reports_bad_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(scene("queue_coffee")).unwrap();
+    let bad = dir.path().join("bad_path.json");
+    let moving = good.replacen(
+        "\"yaw\": -1.2",
+        "\"yaw\": -1.2, \"path\": [{\"t\": 2.0, \"x\": 1.0, \"y\": 4.0, \"yaw\": 0.0}, {\"t\": 1.0, \"x\": 2.0, \"y\": 4.0, \"yaw\": 0.0}]",
+        1,
+    );
+    assert_ne!(moving, good);
+    std::fs::write(&bad, moving).unwrap();
+    let png = dir.path().join("png");
+    let out = bin()
+        .args(["navigate", "--max-time", "40", "--png"])
+        .arg(&png)
+        .arg(scene("queue_coffee"))
+        .arg(&bad)
+        .arg(scene("conversation_fountain"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad_path.json") && stderr.contains("people[5].path[1].t"), "{stderr}");
+    let trajectories = lines(&out);
+    assert_eq!(trajectories.len(), 2);
+    for (t, name) in trajectories.iter().zip(["queue_coffee", "conversation_fountain"]) {
+        assert_eq!(t["schema"], "groupjoin.trajectory/1");
+        assert_eq!(t["scene"], name);
+        assert_eq!(t["stopped"], true, "{t}");
+        assert_eq!(t["goal_updates"][0]["reason"], "initial");
+        let states = t["states"].as_array().unwrap();
+        assert!(states.len() > 10 && states[0]["t"] == 0.0);
+        for key in ["x", "y", "yaw"] {
+            assert!(t["final"][key].is_f64());
+        }
+        assert!(png.join(format!("{name}.trial.png")).exists());
+    }
+}

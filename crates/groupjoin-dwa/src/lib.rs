@@ -55,3 +55,8 @@ pub use planner::{Command, Mode, Planner, RobotState};
 pub use rollout::Rollout;
 pub use window::{DynamicWindow, admissible};
 pub use world::{Agent, Keepout, LocalWorld, personal_space};
+
+/// The README's example runs as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
