@@ -25,8 +25,13 @@ fn world() -> LocalWorld {
         .collect();
     let obstacles = vec![
         Obstacle::circle(Point2::new(1.0, 1.5), 0.3).unwrap(),
-        Obstacle::polygon(vec![Point2::new(-1.0, -2.5), Point2::new(3.0, -2.5), Point2::new(3.0, -2.3), Point2::new(-1.0, -2.3)])
-            .unwrap(),
+        Obstacle::polygon(vec![
+            Point2::new(-1.0, -2.5),
+            Point2::new(3.0, -2.5),
+            Point2::new(3.0, -2.3),
+            Point2::new(-1.0, -2.3),
+        ])
+        .unwrap(),
     ];
     LocalWorld::new(obstacles)
         .with_clearance_field(Point2::new(0.0, 0.0), 10.0, 0.05)
@@ -46,7 +51,8 @@ fn setup(config: DwaConfig) -> (Planner, RobotState, Pose2, LocalWorld) {
 
 fn cycles(c: &mut Criterion) {
     let mut group = c.benchmark_group("dwa");
-    for (name, config) in [("people-aware cycle", DwaConfig::default()), ("dwb critics cycle", DwaConfig::default().dwb_only())]
+    for (name, config) in
+        [("people-aware cycle", DwaConfig::default()), ("dwb critics cycle", DwaConfig::default().dwb_only())]
     {
         let (mut planner, state, goal, world) = setup(config);
         group.bench_function(name, |b| b.iter(|| black_box(planner.plan(&state, &goal, &world).unwrap())));
@@ -61,7 +67,10 @@ fn cycles(c: &mut Criterion) {
     let (mut planner, state, goal, world) = setup(DwaConfig::default());
     let first = planner.plan(&state, &goal, &world).unwrap();
     let near = world.people.iter().filter(|a| (a.position - state.pose.position()).norm() < 4.0).count();
-    eprintln!("{} of 400 rollouts admissible, {near} people within 4 m, chosen ({:.2}, {:.2})", first.admissible, first.v, first.w);
+    eprintln!(
+        "{} of 400 rollouts admissible, {near} people within 4 m, chosen ({:.2}, {:.2})",
+        first.admissible, first.v, first.w
+    );
     let mut times: Vec<Duration> = (0..2000)
         .map(|_| {
             let t = Instant::now();

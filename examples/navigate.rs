@@ -28,7 +28,15 @@ fn main() -> anyhow::Result<()> {
         println!("  t {:5.1} s  goal x {:+.2} y {:+.2} yaw {:+.2}  ({})", g.t, g.x, g.y, g.yaw, g.reason);
     }
     let f = t.final_pose;
-    println!("group {:?}; {} after {:.1} s at x {:+.2} y {:+.2} yaw {:+.2}", t.group, if t.stopped { "stopped" } else { "time ran out" }, t.time_s, f.x, f.y, f.yaw);
+    println!(
+        "group {:?}; {} after {:.1} s at x {:+.2} y {:+.2} yaw {:+.2}",
+        t.group,
+        if t.stopped { "stopped" } else { "time ran out" },
+        t.time_s,
+        f.x,
+        f.y,
+        f.yaw
+    );
     println!(
         "planning p50 {:.2} ms, p99 {:.2} ms; grounding p50 {:.1} ms",
         t.timing_ms.plan_p50, t.timing_ms.plan_p99, t.timing_ms.perceive_p50

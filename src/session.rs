@@ -19,9 +19,9 @@ use std::collections::{HashMap, VecDeque};
 use groupjoin_dwa::{Agent, Command, DwaConfig, Keepout, LocalWorld, Planner, RobotState};
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_geometry::{Obstacle, Person, PersonId, Pose2};
+use groupjoin_social::Topology;
 use groupjoin_social::group::{centroid, mean_radius};
 use groupjoin_social::rules::O_SPACE_FACTOR;
-use groupjoin_social::Topology;
 
 use crate::answer::{JoinGoal, JoinOptions};
 use crate::error::{JoinError, ObservationProblem, Result};
@@ -307,8 +307,7 @@ impl<'p> JoinSession<'p> {
     /// dropped, so memory stays bounded by the people recently in view.
     pub fn track(&mut self, t: f64, people: &[Person]) {
         for p in people {
-            let entry =
-                self.tracks.entry(p.id).or_insert(Track { history: VecDeque::new(), yaw: p.yaw, seen: t });
+            let entry = self.tracks.entry(p.id).or_insert(Track { history: VecDeque::new(), yaw: p.yaw, seen: t });
             if entry.history.len() >= TRACK_FRAMES {
                 entry.history.pop_front();
             }
@@ -417,10 +416,8 @@ impl OnlineRule {
             }
             (Some(current), Some(goal)) if *current == members => {
                 self.pending = None;
-                let near = modes
-                    .iter()
-                    .take(self.top_k)
-                    .any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
+                let near =
+                    modes.iter().take(self.top_k).any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
                 if near { None } else { switch(SwitchReason::Drift, members) }
             }
             _ => {

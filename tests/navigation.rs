@@ -2,11 +2,11 @@
 //! update rule's cases, a static and a dynamic queue driven to the end, and a soak of a
 //! session over a noisy stream.
 
-use groupjoin_eval::navigation::score_trial;
 use groupjoin::geometry::Pose2;
 use groupjoin::navigation::{Strategy, TrialConfig, run_trial, soak};
 use groupjoin::scene::{LoadedScene, PersonSpec, Scene, Trajectory, Waypoint};
 use groupjoin::{OnlineRule, Pipeline, SessionConfig, SwitchReason};
+use groupjoin_eval::navigation::score_trial;
 
 fn pipeline() -> Pipeline {
     Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap()
@@ -75,10 +75,7 @@ fn dynamic_queue() -> Scene {
         y: Some(-2.6),
         yaw: Some(1.3),
         bbox: None,
-        path: vec![
-            Waypoint { t: 0.5, x: 0.4, y: -2.6, yaw: 1.3 },
-            Waypoint { t: 4.0, x: 1.4, y: 0.62, yaw: 0.0 },
-        ],
+        path: vec![Waypoint { t: 0.5, x: 0.4, y: -2.6, yaw: 1.3 }, Waypoint { t: 4.0, x: 1.4, y: 0.62, yaw: 0.0 }],
     });
     let mut end = scene.truth.clone().unwrap();
     end.group.push(9);

@@ -69,7 +69,12 @@ impl Crowd {
         let walkers = walkers
             .iter()
             .enumerate()
-            .map(|(i, w)| WalkerState { id: first + i as PersonId, spec: *w, position: w.start, velocity: Vector2::zeros() })
+            .map(|(i, w)| WalkerState {
+                id: first + i as PersonId,
+                spec: *w,
+                position: w.start,
+                velocity: Vector2::zeros(),
+            })
             .collect();
         Self { scripted, walkers, sway }
     }
@@ -100,12 +105,8 @@ impl Crowd {
     /// Advances the passers-by by `dt` from time `t`; the robot, a disc of `robot_radius`
     /// at `robot`, repels them like anyone else.
     pub(crate) fn step(&mut self, t: f64, dt: f64, robot: Point2, robot_radius: f64) {
-        let others: Vec<(Point2, f64)> = self
-            .people(t)
-            .iter()
-            .map(|p| (p.position, BODY))
-            .chain(std::iter::once((robot, robot_radius)))
-            .collect();
+        let others: Vec<(Point2, f64)> =
+            self.people(t).iter().map(|p| (p.position, BODY)).chain(std::iter::once((robot, robot_radius))).collect();
         for w in &mut self.walkers {
             if t < w.spec.start_time {
                 continue;
@@ -120,7 +121,7 @@ impl Crowd {
             for (q, radius) in &others {
                 let d = w.position - q;
                 let dist = d.norm();
-                if dist < 1e-6 || dist > 3.0 {
+                if !(1e-6..=3.0).contains(&dist) {
                     continue; // itself, or too far to matter
                 }
                 force += d / dist * SFM_A * ((BODY + radius - dist) / SFM_B).exp();

@@ -207,7 +207,11 @@ fn perceive<R: Rng + ?Sized>(people: &[Person], robot: &Pose2, p: &Perception, r
                 return None;
             }
             let noisy = q.position + groupjoin_geometry::math::Vector2::new(pos.sample(rng), pos.sample(rng));
-            Some(Person::new(q.id, noisy, q.yaw.map(|y| groupjoin_geometry::math::normalize_angle(y + yaw.sample(rng)))))
+            Some(Person::new(
+                q.id,
+                noisy,
+                q.yaw.map(|y| groupjoin_geometry::math::normalize_angle(y + yaw.sample(rng))),
+            ))
         })
         .collect()
 }
@@ -386,11 +390,23 @@ impl<'a, 'p> Run<'a, 'p> {
         (v, w)
     }
 
-    fn finish(self, states: Vec<StateRecord>, people: Vec<Vec<Point2>>, stopped: bool, state: &RobotState) -> TrialRecord {
+    fn finish(
+        self,
+        states: Vec<StateRecord>,
+        people: Vec<Vec<Point2>>,
+        stopped: bool,
+        state: &RobotState,
+    ) -> TrialRecord {
         let goal_updates = self
             .session
             .switches()
-            .map(|s| GoalUpdate { t: s.t, x: s.goal.x, y: s.goal.y, yaw: s.goal.yaw, reason: s.reason.as_str().to_owned() })
+            .map(|s| GoalUpdate {
+                t: s.t,
+                x: s.goal.x,
+                y: s.goal.y,
+                yaw: s.goal.yaw,
+                reason: s.reason.as_str().to_owned(),
+            })
             .collect();
         let time_s = states.last().map_or(0.0, |s| s.t);
         let trajectory = Trajectory {

@@ -6,8 +6,8 @@
 //! with the robot moved 5 to 8 m away.
 
 use groupjoin_dwa::{Agent, DwaConfig, GlobalPath, LocalWorld};
-use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_geometry::Person;
+use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_scene::{ObstacleSpec, PersonSpec, Scene, Topology, Waypoint};
 use groupjoin_sim::{Instructions, RobotView, SimParams, simulate};
 use groupjoin_social::group::{centroid, queue_direction};
@@ -224,7 +224,12 @@ fn add_wall<R: Rng + ?Sized>(rng: &mut R, scene: &mut Scene, robot: Point2, goal
         let a = centre + across * from;
         let b = centre + across * to;
         let t = along * half_thick;
-        ObstacleSpec::Polygon(vec![[(a - t).x, (a - t).y], [(b - t).x, (b - t).y], [(b + t).x, (b + t).y], [(a + t).x, (a + t).y]])
+        ObstacleSpec::Polygon(vec![
+            [(a - t).x, (a - t).y],
+            [(b - t).x, (b - t).y],
+            [(b + t).x, (b + t).y],
+            [(a + t).x, (a + t).y],
+        ])
     };
     let walls = [segment(-5.0, offset - gap / 2.0), segment(offset + gap / 2.0, 5.0)];
     let people = people_at_end(scene).into_iter().chain(scene.persons().ok()?).collect::<Vec<_>>();

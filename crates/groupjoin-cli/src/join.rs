@@ -7,11 +7,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use groupjoin::eval::picture::{EnergyLayer, energy_map, validity_map};
 use groupjoin::geometry::{PlacementParams, Pose2};
-use groupjoin::goal::{EnergyMap, GoalModel};
+use groupjoin::goal::EnergyMap;
 use groupjoin::partition::hypotheses;
-use groupjoin::ranker::Ranker;
 use groupjoin::scene::{JoinResult, LoadedScene, RESULT_SCHEMA, ResultPose, Timing};
-use groupjoin::text::TextEncoder;
 use groupjoin::{JoinOptions, Observation, Pipeline};
 use groupjoin_data::name_hash;
 use groupjoin_data::oracle::Baseline;
@@ -71,13 +69,7 @@ pub(crate) fn baseline(name: &str, regression: &Path) -> anyhow::Result<Baseline
 fn predictor(args: &JoinArgs) -> anyhow::Result<Predictor> {
     let w = &args.weights;
     Ok(match args.method.as_str() {
-        "model" => Predictor::Model(Box::new(Pipeline::from_parts(
-            TextEncoder::from_dir(w.text())?,
-            Ranker::from_dir(w.ranker())
-                .with_context(|| format!("loading the ranker from {}", w.ranker().display()))?,
-            GoalModel::from_dir(w.goal())
-                .with_context(|| format!("loading the goal decoder from {}", w.goal().display()))?,
-        ))),
+        "model" => Predictor::Model(Box::new(crate::navigate::pipeline(w)?)),
         "handcrafted" | "regression" if !args.oracle_group => anyhow::bail!(
             "--method {} is one of the paper's oracle-group baselines: pass --oracle-group (or use --method model)",
             args.method

@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
+use groupjoin::Pipeline;
 use groupjoin::eval::navigation::{NAV_HEADER, NavSummary, TrialOutcome, score_trial};
 use groupjoin::eval::picture::trial_picture;
 use groupjoin::navigation::scenarios::{Scenario, scenario};
 use groupjoin::navigation::{Strategy, TrialConfig, TrialRecord, run_trial, soak};
 use groupjoin::scene::{LoadedScene, Scene};
-use groupjoin::Pipeline;
 use groupjoin_data::name_hash;
 
 use crate::{WeightDirs, for_each_scene, with_placed_people};
@@ -122,7 +122,9 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
     let strategies: Vec<Strategy> = args
         .strategies
         .iter()
-        .map(|s| Strategy::parse(s).with_context(|| format!("unknown strategy {s:?}: expected full, dwb, fixed or centroid")))
+        .map(|s| {
+            Strategy::parse(s).with_context(|| format!("unknown strategy {s:?}: expected full, dwb, fixed or centroid"))
+        })
         .collect::<anyhow::Result<_>>()?;
     let scenarios = selected_scenarios(&args.scenarios)?;
     if let Some(dir) = &args.out {
@@ -167,7 +169,13 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_trial(dir: &Path, scene: &Scene, strategy: Strategy, record: &TrialRecord, picture: bool) -> anyhow::Result<()> {
+fn write_trial(
+    dir: &Path,
+    scene: &Scene,
+    strategy: Strategy,
+    record: &TrialRecord,
+    picture: bool,
+) -> anyhow::Result<()> {
     use std::io::Write;
     std::fs::write(dir.join(format!("{}.json", scene.name)), serde_json::to_string_pretty(scene)?)?;
     let mut f = std::fs::OpenOptions::new()
@@ -176,7 +184,12 @@ fn write_trial(dir: &Path, scene: &Scene, strategy: Strategy, record: &TrialReco
         .open(dir.join(format!("trajectories.{}.jsonl", strategy.as_str())))?;
     writeln!(f, "{}", record.trajectory.to_json_line())?;
     if picture {
-        trial_picture(scene, &record.trajectory, &record.people, &dir.join(format!("{}.{}.png", scene.name, strategy.as_str())))?;
+        trial_picture(
+            scene,
+            &record.trajectory,
+            &record.people,
+            &dir.join(format!("{}.{}.png", scene.name, strategy.as_str())),
+        )?;
     }
     Ok(())
 }

@@ -170,8 +170,7 @@ impl Critic for PersonalSpaceCritic {
         for (k, pose) in r.poses.iter().enumerate() {
             let t = r.time(k);
             let p = pose.position();
-            let g: f64 =
-                ctx.people.iter().map(|a| personal_space(a, &p, t, c.personal_front, c.personal_side)).sum();
+            let g: f64 = ctx.people.iter().map(|a| personal_space(a, &p, t, c.personal_front, c.personal_side)).sum();
             worst = worst.max(g - ctx.goal_personal);
         }
         Some(worst.max(0.0))

@@ -310,9 +310,12 @@ fn check_inputs(state: &RobotState, goal: &Pose2, world: &LocalWorld) -> Result<
         }
     }
     for (i, a) in world.people.iter().enumerate() {
-        for (name, v) in
-            [("position.x", a.position.x), ("position.y", a.position.y), ("velocity.x", a.velocity.x), ("velocity.y", a.velocity.y)]
-        {
+        for (name, v) in [
+            ("position.x", a.position.x),
+            ("position.y", a.position.y),
+            ("velocity.x", a.velocity.x),
+            ("velocity.y", a.velocity.y),
+        ] {
             if !v.is_finite() {
                 return bad(format!("people[{i}].{name}"), v);
             }

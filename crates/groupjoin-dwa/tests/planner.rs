@@ -13,7 +13,13 @@ use groupjoin_dwa::{
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_geometry::{Obstacle, Pose2};
 
-fn drive(planner: &mut Planner, goal: &Pose2, world: &LocalWorld, start: Pose2, steps: usize) -> (RobotState, Vec<Mode>) {
+fn drive(
+    planner: &mut Planner,
+    goal: &Pose2,
+    world: &LocalWorld,
+    start: Pose2,
+    steps: usize,
+) -> (RobotState, Vec<Mode>) {
     let mut state = RobotState::at_rest(start);
     let mut modes = Vec::new();
     for _ in 0..steps {

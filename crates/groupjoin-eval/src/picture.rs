@@ -227,7 +227,12 @@ pub fn energy_map(scene: &Scene, members: &[u32], map: &EnergyLayer<'_>, poses: 
 /// where someone was inside its personal margin), every adopted goal (orange, the last
 /// one green) and the robot at its final pose. `people[k]` are everyone's positions at
 /// state `k`, as [`crate::navigation::score_trial`] reads them.
-pub fn trial_picture(scene: &Scene, trajectory: &groupjoin_scene::Trajectory, people: &[Vec<Point2>], path: &Path) -> Result<()> {
+pub fn trial_picture(
+    scene: &Scene,
+    trajectory: &groupjoin_scene::Trajectory,
+    people: &[Vec<Point2>],
+    path: &Path,
+) -> Result<()> {
     let end = scene.at_time(trajectory.time_s, true);
     let mut pts: Vec<Point2> = trajectory.states.iter().map(|s| Point2::new(s.x, s.y)).collect();
     pts.extend(people.iter().flatten().copied());

@@ -443,7 +443,10 @@ impl Scene {
         if let Some(head) = truth.queue_head
             && truth.group.first() != Some(&head)
         {
-            return Err(FieldError::new(format!("{name}.queue_head"), format!("must be the first member of {name}.group")));
+            return Err(FieldError::new(
+                format!("{name}.queue_head"),
+                format!("must be the first member of {name}.group"),
+            ));
         }
         if let Some(f) = truth.focal {
             finite(format!("{name}.focal.x"), f.x)?;
@@ -469,7 +472,10 @@ fn validate_path(i: usize, path: &[Waypoint]) -> Result<(), FieldError> {
             finite(format!("{field}.{name}"), v)?;
         }
         if w.t < 0.0 || w.t < last {
-            return Err(FieldError::new(format!("{field}.t"), format!("{} is before the previous waypoint or negative", w.t)));
+            return Err(FieldError::new(
+                format!("{field}.t"),
+                format!("{} is before the previous waypoint or negative", w.t),
+            ));
         }
         last = w.t;
     }

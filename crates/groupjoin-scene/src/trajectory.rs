@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use groupjoin_geometry::math::{Point2, angle_diff, normalize_angle};
 use groupjoin_geometry::PersonId;
+use groupjoin_geometry::math::{Point2, angle_diff, normalize_angle};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;

@@ -525,7 +525,14 @@ fn random_offset<R: Rng + ?Sized>(rng: &mut R, min: f64, max: f64) -> groupjoin_
 }
 
 fn person(id: u32, (p, yaw): (Point2, f64)) -> PersonSpec {
-    PersonSpec { id, x: Some(p.x), y: Some(p.y), yaw: Some(groupjoin_geometry::math::normalize_angle(yaw)), bbox: None, path: Vec::new() }
+    PersonSpec {
+        id,
+        x: Some(p.x),
+        y: Some(p.y),
+        yaw: Some(groupjoin_geometry::math::normalize_angle(yaw)),
+        bbox: None,
+        path: Vec::new(),
+    }
 }
 
 /// Writes `count` scenes `{prefix}{i:05}.json` into `dir`, scene `i` seeded from `seed`
