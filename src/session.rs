@@ -35,6 +35,12 @@ pub struct SessionConfig {
     pub keep_radius: f64,
     /// How many of the new lowest-energy poses count as candidates (default `5`).
     pub top_k: usize,
+    /// Our addition to the paper's rule: the goal is also kept while the new map's
+    /// energy there is within this of its lowest energy (default `0.1`). Without it the
+    /// goal hops between equally good gaps of an audience's back row as perception noise
+    /// reorders the modes, and the robot never arrives. A negative value applies the
+    /// paper's rule alone.
+    pub keep_energy: f32,
     /// Frames a membership change must persist before it is adopted (default `3`).
     pub persistence: usize,
     /// `false` keeps the first goal for good (the fixed-goal baseline; default `true`).
@@ -51,6 +57,12 @@ pub struct SessionConfig {
     /// Side of the square of precomputed obstacle clearance around the first
     /// observation, m (default `30`).
     pub clearance_window: f64,
+    /// The planner drives to the goal moved up to `goal_shift` away from anyone tracked
+    /// closer than this, m (default `0.5`): a goal 0.4 m from a person as perceived can
+    /// be closer in truth.
+    pub goal_clearance: f64,
+    /// The most the goal is moved for `goal_clearance`, m (default `0.15`).
+    pub goal_shift: f64,
 }
 
 impl Default for SessionConfig {
@@ -58,6 +70,7 @@ impl Default for SessionConfig {
         Self {
             keep_radius: 0.4,
             top_k: 5,
+            keep_energy: 0.1,
             persistence: 3,
             online: true,
             switch_log: 1000,
@@ -65,6 +78,8 @@ impl Default for SessionConfig {
             velocity_window: 0.6,
             velocity_deadband: 0.25,
             clearance_window: 30.0,
+            goal_clearance: 0.5,
+            goal_shift: 0.15,
         }
     }
 }
@@ -278,7 +293,14 @@ impl<'p> JoinSession<'p> {
 
     fn update(&mut self, t: f64, answer: &JoinGoal) -> Option<GoalSwitch> {
         let modes: Vec<Pose2> = answer.modes.iter().map(|m| m.pose).collect();
-        let switch = self.rule.update(t, &answer.group, &modes)?;
+        let margin = self.config.keep_energy;
+        let still_good = match (self.goal, answer.modes.first()) {
+            (Some(goal), Some(best)) if margin >= 0.0 => {
+                answer.map.energy_at(&goal.position()).is_some_and(|e| e <= best.energy + margin)
+            }
+            _ => false,
+        };
+        let switch = self.rule.update(t, &answer.group, &modes, still_good)?;
         if matches!(switch.reason, SwitchReason::Initial | SwitchReason::Membership) {
             self.topology = answer.topology.or(self.topology);
         }
@@ -342,11 +364,37 @@ impl<'p> JoinSession<'p> {
         let Some(goal) = self.goal else { return Ok(None) };
         let people = self.agents();
         let keepouts = self.keepouts();
+        let goal = self.clear_goal(goal, &people);
         let world = self.world.get_or_insert_with(|| LocalWorld::new(Vec::new()));
         world.people = people;
         world.keepouts = keepouts;
         let cmd = self.planner.plan(state, &goal, world)?;
         Ok(Some(cmd))
+    }
+
+    /// The goal moved away from anyone closer than `goal_clearance`, by at most
+    /// `goal_shift` and never into an obstacle; unchanged when that is not enough.
+    fn clear_goal(&self, goal: Pose2, people: &[Agent]) -> Pose2 {
+        let (want, most) = (self.config.goal_clearance, self.config.goal_shift);
+        let mut p = goal.position();
+        for _ in 0..10 {
+            let push: Vector2 = people
+                .iter()
+                .filter_map(|a| {
+                    let d = p - a.position;
+                    let n = d.norm();
+                    (n < want && n > 1e-6).then(|| d / n * (want - n))
+                })
+                .sum();
+            if push.norm() < 1e-4 {
+                break;
+            }
+            p += push;
+        }
+        let shifted = (p - goal.position()).norm();
+        let clear = people.iter().all(|a| (a.position - p).norm() >= want - 0.02);
+        let free = self.world.as_ref().is_none_or(|w| w.clearance(&p) >= self.robot_radius);
+        if shifted <= most && clear && free { Pose2::new(p.x, p.y, goal.yaw) } else { goal }
     }
 
     /// Searches the planner's path again (people have moved).
@@ -402,9 +450,11 @@ impl OnlineRule {
         self.goal
     }
 
-    /// One frame: `group` as grounded (any order) and `modes`, lowest energy first.
-    /// Returns the switch it makes, if any. A frame without modes changes nothing.
-    pub fn update(&mut self, t: f64, group: &[PersonId], modes: &[Pose2]) -> Option<GoalSwitch> {
+    /// One frame: `group` as grounded (any order) and `modes`, lowest energy first;
+    /// `still_good` keeps the goal of an unchanged membership regardless of the modes
+    /// (the session's energy margin). Returns the switch it makes, if any. A frame
+    /// without modes changes nothing.
+    pub fn update(&mut self, t: f64, group: &[PersonId], modes: &[Pose2], still_good: bool) -> Option<GoalSwitch> {
         let mut members = group.to_vec();
         members.sort_unstable();
         let best = *modes.first()?;
@@ -416,8 +466,8 @@ impl OnlineRule {
             }
             (Some(current), Some(goal)) if *current == members => {
                 self.pending = None;
-                let near =
-                    modes.iter().take(self.top_k).any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
+                let near = still_good
+                    || modes.iter().take(self.top_k).any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
                 if near { None } else { switch(SwitchReason::Drift, members) }
             }
             _ => {
@@ -487,6 +537,9 @@ fn check_config(c: &SessionConfig) -> Result<()> {
     if !(c.keep_radius.is_finite() && c.keep_radius >= 0.0) {
         return bad("session.keep_radius", c.keep_radius, "must be a finite number >= 0");
     }
+    if !c.keep_energy.is_finite() {
+        return bad("session.keep_energy", f64::from(c.keep_energy), "must be finite");
+    }
     if c.top_k == 0 {
         return bad("session.top_k", 0.0, "must be at least 1");
     }
@@ -501,6 +554,12 @@ fn check_config(c: &SessionConfig) -> Result<()> {
     }
     if !(c.velocity_deadband.is_finite() && c.velocity_deadband >= 0.0) {
         return bad("session.velocity_deadband", c.velocity_deadband, "must be a finite number >= 0");
+    }
+    if !(c.goal_clearance.is_finite() && c.goal_clearance >= 0.0) {
+        return bad("session.goal_clearance", c.goal_clearance, "must be a finite number >= 0");
+    }
+    if !(c.goal_shift.is_finite() && c.goal_shift >= 0.0) {
+        return bad("session.goal_shift", c.goal_shift, "must be a finite number >= 0");
     }
     if !(c.clearance_window.is_finite() && c.clearance_window > 0.0) {
         return bad("session.clearance_window", c.clearance_window, "must be > 0 m");

@@ -23,25 +23,26 @@ fn pose(x: f64, y: f64) -> Pose2 {
 #[test]
 fn the_online_rule_keeps_drifts_and_waits_three_frames_for_a_new_membership() {
     let mut rule = OnlineRule::new(&SessionConfig::default());
-    let first = rule.update(0.0, &[2, 1], &[pose(1.0, 0.0)]).unwrap();
+    let first = rule.update(0.0, &[2, 1], &[pose(1.0, 0.0)], false).unwrap();
     assert_eq!(first.reason, SwitchReason::Initial);
     assert_eq!(rule.membership(), &[1, 2]);
     // Same members: kept while within 0.4 m of any of the top 5.
     let near_fifth = [pose(5.0, 5.0), pose(6.0, 5.0), pose(7.0, 5.0), pose(8.0, 5.0), pose(1.3, 0.0)];
-    assert!(rule.update(0.5, &[1, 2], &near_fifth).is_none());
+    assert!(rule.update(0.5, &[1, 2], &near_fifth, false).is_none());
     let near_sixth = [pose(5.0, 5.0), pose(6.0, 5.0), pose(7.0, 5.0), pose(8.0, 5.0), pose(9.0, 5.0), pose(1.0, 0.0)];
-    let drift = rule.update(1.0, &[1, 2], &near_sixth).unwrap();
+    assert!(rule.update(0.8, &[1, 2], &near_sixth, true).is_none(), "still good by energy: kept");
+    let drift = rule.update(1.0, &[1, 2], &near_sixth, false).unwrap();
     assert_eq!((drift.reason, drift.goal), (SwitchReason::Drift, pose(5.0, 5.0)));
     // A new membership: two frames are not enough, an interruption starts the count over.
-    assert!(rule.update(1.5, &[1, 2, 3], &[pose(0.0, 0.0)]).is_none());
-    assert!(rule.update(2.0, &[1, 2, 3], &[pose(0.0, 0.0)]).is_none());
-    assert!(rule.update(2.5, &[1, 2, 4], &[pose(0.0, 0.0)]).is_none());
-    assert!(rule.update(3.0, &[1, 2, 3], &[pose(0.0, 0.0)]).is_none());
-    assert!(rule.update(3.5, &[3, 2, 1], &[pose(0.0, 0.0)]).is_none());
-    let adopted = rule.update(4.0, &[1, 2, 3], &[pose(0.2, 0.0)]).unwrap();
+    assert!(rule.update(1.5, &[1, 2, 3], &[pose(0.0, 0.0)], false).is_none());
+    assert!(rule.update(2.0, &[1, 2, 3], &[pose(0.0, 0.0)], false).is_none());
+    assert!(rule.update(2.5, &[1, 2, 4], &[pose(0.0, 0.0)], false).is_none());
+    assert!(rule.update(3.0, &[1, 2, 3], &[pose(0.0, 0.0)], false).is_none());
+    assert!(rule.update(3.5, &[3, 2, 1], &[pose(0.0, 0.0)], false).is_none());
+    let adopted = rule.update(4.0, &[1, 2, 3], &[pose(0.2, 0.0)], false).unwrap();
     assert_eq!((adopted.reason, rule.membership()), (SwitchReason::Membership, &[1, 2, 3][..]));
     // A frame with no poses changes nothing.
-    assert!(rule.update(4.5, &[7, 8], &[]).is_none());
+    assert!(rule.update(4.5, &[7, 8], &[], false).is_none());
     assert_eq!(rule.goal(), Some(pose(0.2, 0.0)));
 }
 

@@ -10,7 +10,7 @@ use groupjoin::Pipeline;
 use groupjoin::eval::navigation::{NAV_HEADER, NavSummary, TrialOutcome, score_trial};
 use groupjoin::eval::picture::trial_picture;
 use groupjoin::navigation::scenarios::{Scenario, scenario};
-use groupjoin::navigation::{Strategy, TrialConfig, TrialRecord, run_trial, soak};
+use groupjoin::navigation::{Perception, Strategy, TrialConfig, TrialRecord, run_trial, soak};
 use groupjoin::scene::{LoadedScene, Scene};
 use groupjoin_data::name_hash;
 
@@ -99,6 +99,11 @@ pub(crate) struct SuiteArgs {
     /// Ground with the truth group.
     #[arg(long)]
     oracle_group: bool,
+    /// The delay of each grounding answer, seconds: fixed, so that the suite repeats
+    /// exactly on any machine (`groupjoin navigate` applies the measured one). The default
+    /// is ten times the measured median query on 2 cores.
+    #[arg(long, default_value_t = 0.2)]
+    latency: f64,
     /// Write the scenes, one trajectory JSON line per trial and method, and a PNG per
     /// trial of the first method into this directory.
     #[arg(long)]
@@ -139,6 +144,7 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
             let trial = scenario(*kind, args.seed, i).with_context(|| format!("no {} scene {i}", kind.as_str()))?;
             for (s, strategy) in strategies.iter().enumerate() {
                 let cfg = TrialConfig {
+                    perception: Perception { latency: Some(args.latency), ..Perception::default() },
                     strategy: *strategy,
                     seed: args.seed ^ name_hash(&trial.scene.name),
                     oracle_group: args.oracle_group,
@@ -148,6 +154,20 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
                 let outcome = score_trial(&trial.scene, &record.trajectory, &record.people)?;
                 if let Some(dir) = &args.out {
                     write_trial(dir, &trial.scene, *strategy, &record, s == 0)?;
+                }
+                if !outcome.success || outcome.collision {
+                    bar.suspend(|| {
+                        eprintln!(
+                            "{} / {}: success {}, collision at {:?} s, closest {:.2} m, stopped {} after {:.1} s",
+                            trial.scene.name,
+                            strategy.as_str(),
+                            outcome.success,
+                            outcome.collision_at,
+                            outcome.min_distance,
+                            record.trajectory.stopped,
+                            record.trajectory.time_s
+                        )
+                    });
                 }
                 per[s].push(outcome);
             }

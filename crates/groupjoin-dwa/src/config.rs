@@ -97,8 +97,8 @@ pub struct DwaConfig {
     /// The robot's footprint radius, m (default `0.3`).
     pub robot_radius: f64,
     /// A rollout whose footprint comes within this of a person's centre, beyond the
-    /// footprint, is rejected, m (default `0.12`: the metrics' collision distance is
-    /// the radius + 0.1).
+    /// footprint, is rejected, m (default `0.2`: the metrics' collision distance is the
+    /// radius + 0.1, and a tracker's positions are a few centimetres off).
     pub person_margin: f64,
     /// Personal space in front of a person, the Gaussian's sigma, m (default `0.9`).
     pub personal_front: f64,
@@ -135,7 +135,7 @@ impl Default for DwaConfig {
             rest_v: 0.02,
             rest_w: 0.05,
             robot_radius: 0.3,
-            person_margin: 0.12,
+            person_margin: 0.2,
             personal_front: 0.9,
             personal_side: 0.45,
             inflation: 0.4,

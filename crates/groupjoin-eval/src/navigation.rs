@@ -35,6 +35,8 @@ pub struct TrialOutcome {
     pub psv: f64,
     /// Closest approach to anyone's centre, m.
     pub min_distance: f64,
+    /// When the first collision happened, s.
+    pub collision_at: Option<f64>,
 }
 
 /// Scores a trial. `people[k]` are everyone's true positions at state `k`; when empty
@@ -45,7 +47,7 @@ pub struct TrialOutcome {
 pub fn score_trial(scene: &Scene, trajectory: &Trajectory, people: &[Vec<Point2>]) -> Result<TrialOutcome> {
     let r = scene.robot.radius;
     let obstacles = scene.obstacle_shapes()?;
-    let mut collision = false;
+    let mut collision_at = None;
     let mut psv = 0.0;
     let mut min_distance = f64::INFINITY;
     let states = &trajectory.states;
@@ -57,7 +59,11 @@ pub fn score_trial(scene: &Scene, trajectory: &Trajectory, people: &[Vec<Point2>
         };
         let nearest = here.iter().map(|q| (q - p).norm()).fold(f64::INFINITY, f64::min);
         min_distance = min_distance.min(nearest);
-        collision |= nearest < r + COLLISION_MARGIN || obstacles.iter().any(|o| o.distance(&p) < r - 1e-9);
+        if collision_at.is_none()
+            && (nearest < r + COLLISION_MARGIN || obstacles.iter().any(|o| o.distance(&p) < r - 1e-9))
+        {
+            collision_at = Some(s.t);
+        }
         if nearest < r + PERSONAL_MARGIN {
             let dt = states.get(k + 1).map_or(0.0, |n| n.t - s.t);
             psv += dt;
@@ -66,7 +72,14 @@ pub fn score_trial(scene: &Scene, trajectory: &Trajectory, people: &[Vec<Point2>
     let end = scene.at_time(trajectory.time_s, true);
     let f = trajectory.final_pose;
     let valid = end.judge()?.judge(&Pose2::new(f.x, f.y, f.yaw)).pose();
-    Ok(TrialOutcome { success: trajectory.stopped && valid, collision, time: trajectory.time_s, psv, min_distance })
+    Ok(TrialOutcome {
+        success: trajectory.stopped && valid,
+        collision: collision_at.is_some(),
+        time: trajectory.time_s,
+        psv,
+        min_distance,
+        collision_at,
+    })
 }
 
 /// SR, CR, NT and PSV over trials.
