@@ -68,7 +68,7 @@ fn cycles(c: &mut Criterion) {
     let first = planner.plan(&state, &goal, &world).unwrap();
     let near = world.people.iter().filter(|a| (a.position - state.pose.position()).norm() < 4.0).count();
     eprintln!(
-        "{} of 400 rollouts admissible, {near} people within 4 m, chosen ({:.2}, {:.2})",
+        "{} admissible rollouts (20 x 20 samples plus w = 0), {near} people within 4 m, chosen ({:.2}, {:.2})",
         first.admissible, first.v, first.w
     );
     let mut times: Vec<Duration> = (0..2000)

@@ -4,10 +4,13 @@
 //! [`Pipeline`] runs the whole method: [`Pipeline::from_dir`] loads the models once,
 //! [`Pipeline::join_goal`] grounds the group an instruction names in an [`Observation`]
 //! and predicts where to join it ([`JoinGoal`]); [`Pipeline::join_group`] skips grounding
-//! when the members are known. The facade also re-exports the workspace's crates under
+//! when the members are known. [`JoinSession`] keeps the goal current over time with the
+//! paper's online rule and drives the local planner; [`navigation`] runs closed-loop
+//! trials. The facade also re-exports the workspace's crates under
 //! short names and gathers their preludes. Each crate is usable on its own:
 //!
 //! - [`geometry`]: poses, people, cameras, depth placement, grids and occupancy;
+//! - [`dwa`]: the people-aware DWA local planner;
 //! - [`scene`]: the `groupjoin.scene/1` and `groupjoin.result/1` formats and loader;
 //! - [`goal`]: the goal decoder (energy-orientation map of joining poses);
 //! - [`partition`]: candidate groups by recursive spectral bisection;
@@ -58,7 +61,8 @@ pub use groupjoin_text as text;
 pub mod prelude {
     #[doc(no_inline)]
     pub use crate::{
-        Detection, JoinError, JoinGoal, JoinOptions, Observation, ObservationProblem, Pipeline, join_goal,
+        Detection, JoinError, JoinGoal, JoinOptions, JoinSession, Observation, ObservationProblem, Pipeline,
+        SessionConfig, join_goal,
     };
     #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;

@@ -467,7 +467,10 @@ impl OnlineRule {
             (Some(current), Some(goal)) if *current == members => {
                 self.pending = None;
                 let near = still_good
-                    || modes.iter().take(self.top_k).any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
+                    || modes
+                        .iter()
+                        .take(self.top_k)
+                        .any(|m| (m.position() - goal.position()).norm() <= self.keep_radius);
                 if near { None } else { switch(SwitchReason::Drift, members) }
             }
             _ => {
