@@ -325,11 +325,17 @@ impl<'p> JoinSession<'p> {
     }
 
     /// Updates the people tracks from a tracker's frame at time `t` (s): positions as
-    /// given, velocities from the previous frame. Tracks not seen for `forget_after` are
+    /// given, velocities over the last frames; a frame not newer than a track's latest
+    /// is ignored for that track. Tracks not seen for `forget_after` are
     /// dropped, so memory stays bounded by the people recently in view.
     pub fn track(&mut self, t: f64, people: &[Person]) {
         for p in people {
             let entry = self.tracks.entry(p.id).or_insert(Track { history: VecDeque::new(), yaw: p.yaw, seen: t });
+            // A frame older than what the track already holds (a grounding frame answered
+            // after newer tracker frames) adds nothing.
+            if entry.history.back().is_some_and(|(last, _)| *last >= t) {
+                continue;
+            }
             if entry.history.len() >= TRACK_FRAMES {
                 entry.history.pop_front();
             }
