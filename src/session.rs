@@ -146,9 +146,11 @@ impl Track {
         if v.norm() < deadband { Vector2::zeros() } else { v }
     }
 
-    /// The latest position, averaged over the last three frames when standing still.
+    /// The latest position, averaged over every frame held when standing still: with
+    /// the tracker's noise at face value, "no closer than now" lets the robot random-walk
+    /// into a person whose perceived position jitters.
     fn position(&self, moving: bool) -> Point2 {
-        let recent: Vec<Point2> = self.history.iter().rev().take(if moving { 1 } else { 3 }).map(|h| h.1).collect();
+        let recent: Vec<Point2> = self.history.iter().rev().take(if moving { 1 } else { TRACK_FRAMES }).map(|h| h.1).collect();
         centroid(&recent)
     }
 }

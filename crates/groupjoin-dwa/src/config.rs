@@ -100,6 +100,10 @@ pub struct DwaConfig {
     /// footprint, is rejected, m (default `0.2`: the metrics' collision distance is the
     /// radius + 0.1, and a tracker's positions are a few centimetres off).
     pub person_margin: f64,
+    /// Even a robot already inside `person_margin` never moves its footprint closer than
+    /// this to a person's centre, m (default `0.15`): "no closer than now" alone lets
+    /// perception noise ratchet the robot in, frame after frame.
+    pub person_floor: f64,
     /// Personal space in front of a person, the Gaussian's sigma, m (default `0.9`).
     pub personal_front: f64,
     /// Personal space behind and beside a person, m (default `0.45`).
@@ -136,6 +140,7 @@ impl Default for DwaConfig {
             rest_w: 0.05,
             robot_radius: 0.3,
             person_margin: 0.2,
+            person_floor: 0.15,
             personal_front: 0.9,
             personal_side: 0.45,
             inflation: 0.4,
@@ -186,6 +191,8 @@ impl DwaConfig {
         check("rest_w", self.rest_w, self.rest_w > 0.0, "must be > 0")?;
         check("robot_radius", self.robot_radius, self.robot_radius > 0.0, "must be > 0")?;
         check("person_margin", self.person_margin, self.person_margin >= 0.0, "must be >= 0")?;
+        let floor = self.person_floor;
+        check("person_floor", floor, floor >= 0.0 && floor <= self.person_margin, "must be in [0, person_margin]")?;
         check("personal_front", self.personal_front, self.personal_front > 0.0, "must be > 0")?;
         check("personal_side", self.personal_side, self.personal_side > 0.0, "must be > 0")?;
         check("inflation", self.inflation, self.inflation > 0.0, "must be > 0")?;

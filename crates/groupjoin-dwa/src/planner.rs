@@ -253,13 +253,14 @@ fn score(critics: &[(f64, Box<dyn Critic>)], rollout: &Rollout, ctx: &CriticCont
 
 /// The hard rules. People: a rollout that brings the footprint within the margin of
 /// anyone's predicted position is rejected, unless the robot already is that close and
-/// the rollout does not bring it closer. Keep-outs: no pose may enter one (or go deeper
+/// the rollout brings it neither closer nor within the floor. Keep-outs: no pose may enter one (or go deeper
 /// when starting inside), except next to the goal. Obstacles: Fox's admissibility; the
 /// rollout is cut at the first contact and kept only if the robot can brake before it.
 fn screen(r: &mut Rollout, ctx: &CriticContext<'_>) -> bool {
     let c = ctx.config;
     let start = ctx.state.pose.position();
     let limit = c.robot_radius + c.person_margin;
+    let floor = c.robot_radius + c.person_floor;
     let goal = ctx.goal.position();
     let start_keepout = ctx.world.keepout_depth(&start);
     let start_clear = ctx.world.clearance(&start);
@@ -269,8 +270,10 @@ fn screen(r: &mut Rollout, ctx: &CriticContext<'_>) -> bool {
         // DWB sees people as obstacles where they are; the people-aware planner predicts.
         let t_pred = if c.people_aware { t } else { 0.0 };
         for a in ctx.people {
-            let d = (p - a.at(t_pred)).norm();
-            if d < limit && d < (start - a.position).norm() - 1e-9 {
+            // Where they are and where they are predicted to be: a velocity misread from
+            // noise must not open a way through someone standing still.
+            let d = (p - a.position).norm().min((p - a.at(t_pred)).norm());
+            if d < limit && (d < floor || d < (start - a.position).norm() - 1e-9) {
                 return false;
             }
         }
