@@ -43,6 +43,16 @@ pub enum Detection {
     },
 }
 
+impl Detection {
+    /// The person's id.
+    pub fn id(&self) -> PersonId {
+        match self {
+            Self::Tracked(p) => p.id,
+            Self::Boxed { id, .. } => *id,
+        }
+    }
+}
+
 /// The camera and depth image that [`Detection::Boxed`] people are placed from.
 #[derive(Debug, Clone)]
 pub struct Rgbd {

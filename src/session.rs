@@ -25,7 +25,7 @@ use groupjoin_social::rules::O_SPACE_FACTOR;
 
 use crate::answer::{JoinGoal, JoinOptions};
 use crate::error::{JoinError, ObservationProblem, Result};
-use crate::observation::Observation;
+use crate::observation::{Detection, Observation};
 use crate::pipeline::Pipeline;
 
 /// The parameters of the online rule.
@@ -220,6 +220,7 @@ impl<'p> JoinSession<'p> {
     }
 
     /// The members are known (the oracle-group entry point): no grounding, only the goal.
+    /// Each frame uses the members in view; a frame with none of them fails.
     pub fn with_known_group(mut self, group: Vec<PersonId>) -> Self {
         self.known_group = Some(group);
         self
@@ -282,7 +283,13 @@ impl<'p> JoinSession<'p> {
             return Ok(None);
         }
         let answer = match &self.known_group {
-            Some(group) => self.pipeline.join_group(observation, &self.instruction, group, &self.options)?,
+            Some(group) => {
+                // The known members in view (in their given order, a queue's line order):
+                // one out of range or missed in this frame does not void the frame.
+                let seen: Vec<PersonId> = observation.people.iter().map(Detection::id).collect();
+                let group: Vec<PersonId> = group.iter().copied().filter(|id| seen.contains(id)).collect();
+                self.pipeline.join_group(observation, &self.instruction, &group, &self.options)?
+            }
             None => self.pipeline.join_goal_with(observation, &self.instruction, &self.options)?,
         };
         let switch = self.update(t, &answer);
