@@ -150,7 +150,8 @@ impl Track {
     /// the tracker's noise at face value, "no closer than now" lets the robot random-walk
     /// into a person whose perceived position jitters.
     fn position(&self, moving: bool) -> Point2 {
-        let recent: Vec<Point2> = self.history.iter().rev().take(if moving { 1 } else { TRACK_FRAMES }).map(|h| h.1).collect();
+        let recent: Vec<Point2> =
+            self.history.iter().rev().take(if moving { 1 } else { TRACK_FRAMES }).map(|h| h.1).collect();
         centroid(&recent)
     }
 }

@@ -81,10 +81,7 @@ fn predictor(args: &JoinArgs) -> anyhow::Result<Predictor> {
 
 pub(crate) fn join_cmd(args: &JoinArgs) -> anyhow::Result<ExitCode> {
     let predictor = predictor(args)?;
-    if let Some(dir) = &args.png {
-        std::fs::create_dir_all(dir)?;
-    }
-    Ok(for_each_scene(&args.scenes, |path| join_one(args, &predictor, path)))
+    crate::answer_scenes(args.png.as_deref(), &args.scenes, |path| join_one(args, &predictor, path))
 }
 
 /// One scene's result line; errors name the file.

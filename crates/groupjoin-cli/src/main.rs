@@ -161,6 +161,19 @@ fn load_dir(dir: &Path) -> anyhow::Result<Vec<Scene>> {
     paths.iter().map(|p| Ok(with_placed_people(&LoadedScene::load(p)?)?)).collect()
 }
 
+/// Creates the picture folder, if any, then answers every scene with `each` as
+/// [`for_each_scene`] does.
+fn answer_scenes(
+    png: Option<&Path>,
+    scenes: &[PathBuf],
+    each: impl FnMut(&PathBuf) -> Result<String, String>,
+) -> anyhow::Result<ExitCode> {
+    if let Some(dir) = png {
+        std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+    }
+    Ok(for_each_scene(scenes, each))
+}
+
 /// Runs `each` over `items`, printing its line on standard output or its error on
 /// standard error; the status is non-zero when any failed (the contract's per-scene
 /// error handling).

@@ -14,7 +14,7 @@ use groupjoin::navigation::{Perception, Strategy, TrialConfig, TrialRecord, run_
 use groupjoin::scene::{LoadedScene, Scene};
 use groupjoin_data::name_hash;
 
-use crate::{WeightDirs, for_each_scene, with_placed_people};
+use crate::{WeightDirs, answer_scenes, with_placed_people};
 
 /// The options of `groupjoin navigate`.
 #[derive(clap::Args, Debug)]
@@ -52,10 +52,7 @@ pub(crate) fn pipeline(w: &WeightDirs) -> anyhow::Result<Pipeline> {
 
 pub(crate) fn navigate_cmd(args: &NavigateArgs) -> anyhow::Result<ExitCode> {
     let pipeline = pipeline(&args.weights)?;
-    if let Some(dir) = &args.png {
-        std::fs::create_dir_all(dir)?;
-    }
-    Ok(for_each_scene(&args.scenes, |path| navigate_one(args, &pipeline, path)))
+    answer_scenes(args.png.as_deref(), &args.scenes, |path| navigate_one(args, &pipeline, path))
 }
 
 fn navigate_one(args: &NavigateArgs, pipeline: &Pipeline, path: &Path) -> Result<String, String> {
