@@ -9,7 +9,8 @@
 //!   PathDist, PathAlign, Oscillation, PreferForward, Twirling), plus
 //!   [`critics::PersonalSpaceCritic`], the asymmetric personal space DWB lacks;
 //! - hard rules that no weight can trade: no rollout comes within the collision margin
-//!   of anyone's constant-velocity prediction, or enters a [`Keepout`] (a
+//!   of anyone, where they stand or on their constant-velocity prediction, or enters a
+//!   [`Keepout`] (a
 //!   conversation's o-space, the gap between two people in a queue);
 //! - [`GlobalPath`]: a Dijkstra navigation function over the inflated occupancy with a
 //!   people cost (the `pathfinding` crate), which the path critics follow;
