@@ -65,9 +65,15 @@ pub mod prelude {
         SessionConfig, join_goal,
     };
     #[doc(no_inline)]
+    pub use groupjoin_geometry::MapFrame;
+    #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;
     #[doc(no_inline)]
+    pub use groupjoin_goal::{EnergyMap, MapChannels, ScoredPose};
+    #[doc(no_inline)]
     pub use groupjoin_partition::prelude::*;
+    #[doc(no_inline)]
+    pub use groupjoin_scene::RankedHypothesis;
     #[doc(no_inline)]
     pub use groupjoin_scene::prelude::*;
     #[doc(no_inline)]

@@ -69,7 +69,10 @@ pub struct Rgbd {
 pub struct Observation {
     /// The robot's pose in the world frame.
     pub robot: Pose2,
-    /// Its footprint radius, metres.
+    /// The radius of the disc the robot's footprint is modelled as, metres (default
+    /// `0.3`). Joining poses keep this disc clear of every obstacle, and the planner
+    /// keeps it clear of people and obstacles; the 0.4 m clearance from people that a
+    /// joining pose keeps is measured from the robot's centre, whatever the radius.
     pub robot_radius: f64,
     /// The people.
     pub people: Vec<Detection>,

@@ -119,6 +119,25 @@ impl Pipeline {
     /// two people, or nobody within [`crate::MAX_NEIGHBOUR_SPACING`] of anyone), and the
     /// stages' own errors on valid input.
     pub fn join_goal_with(&self, observation: &Observation, text: &str, opts: &JoinOptions) -> Result<JoinGoal> {
+        let mut goals = self.join_goals(observation, text, 1, opts)?;
+        Ok(goals.remove(0))
+    }
+
+    /// The answers for the `groups` best-ranked candidate groups (at least one), best
+    /// first, from one candidate generation and one ranking: each has its own energy map
+    /// and poses and shares the ranking and the grounding's stage times (its `goal` and
+    /// `total` times are its own). The topology head speaks for the best group only: the
+    /// others' `topology` is `None`.
+    ///
+    /// # Errors
+    /// As [`Pipeline::join_goal_with`].
+    pub fn join_goals(
+        &self,
+        observation: &Observation,
+        text: &str,
+        groups: usize,
+        opts: &JoinOptions,
+    ) -> Result<Vec<JoinGoal>> {
         let start = Instant::now();
         let mut timing = StageTimes::default();
         let t = Instant::now();
@@ -139,19 +158,32 @@ impl Pipeline {
         let t = Instant::now();
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
         let ranking = self.ranker.rank(&scene, &instruction, &candidates)?;
-        let hypotheses = ranking
-            .order()
-            .into_iter()
-            .map(|i| RankedHypothesis { members: candidates[i].clone(), score: f64::from(ranking.scores[i]) })
+        // The ranker's own pick first (its topology head speaks for it), then the rest.
+        let mut order = ranking.order();
+        order.retain(|&i| i != ranking.best);
+        order.insert(0, ranking.best);
+        let hypotheses: Vec<RankedHypothesis> = order
+            .iter()
+            .map(|&i| RankedHypothesis { members: candidates[i].clone(), score: f64::from(ranking.scores[i]) })
             .collect();
         timing.ranking = ms(t);
-        let group = candidates[ranking.best].clone();
-        let mut goal = self.goal_for(observation, &people, &group, &instruction.embedding, opts, timing, gate)?;
-        goal.topology = Some(ranking.topology);
-        goal.topology_probs = Some(ranking.topology_probs);
-        goal.hypotheses = hypotheses;
-        goal.timing.total = ms(start);
-        Ok(goal)
+        drop(gate);
+        let grounded = ms(start);
+        let mut goals = Vec::new();
+        for &i in order.iter().take(groups.max(1)) {
+            let t = Instant::now();
+            let gate = self.models();
+            let mut goal =
+                self.goal_for(observation, &people, &candidates[i], &instruction.embedding, opts, timing, gate)?;
+            if i == ranking.best {
+                goal.topology = Some(ranking.topology);
+                goal.topology_probs = Some(ranking.topology_probs);
+            }
+            goal.hypotheses = hypotheses.clone();
+            goal.timing.total = grounded + ms(t);
+            goals.push(goal);
+        }
+        Ok(goals)
     }
 
     /// The instruction's encoding and the landmarks' inputs, both from their caches when

@@ -163,10 +163,20 @@ fn eval_poses(
     for name in methods {
         if name == "model" {
             let goal = goal_predictor(weights)?;
-            let report = score(&scenes, samples, |s| goal.poses(s, samples, true, seed).unwrap_or_default())?;
-            print!("{}", markdown("model", &report.rows));
-            eprintln!("model: rules broken by the first sample: {:?}", report.broken);
-            let modes = score(&scenes, 1, |s| goal.poses(s, 1, false, seed).unwrap_or_default())?;
+            let bar = groupjoin_nn::train::progress_bar(2 * scenes.len() as u64, "scenes");
+            let report = score(&scenes, samples, |s| {
+                bar.inc(1);
+                goal.poses(s, samples, true, seed).unwrap_or_default()
+            })?;
+            bar.suspend(|| {
+                print!("{}", markdown("model", &report.rows));
+                eprintln!("model: rules broken by the first sample: {:?}", report.broken);
+            });
+            let modes = score(&scenes, 1, |s| {
+                bar.inc(1);
+                goal.poses(s, 1, false, seed).unwrap_or_default()
+            })?;
+            bar.finish_and_clear();
             print!("{}", markdown("model (lowest-energy mode)", &modes.rows));
             continue;
         }

@@ -166,10 +166,13 @@ pub(crate) fn eval_grounding(seed: u64, count: usize, ranker_dir: &Path, text: &
     let free_texts = free_form_texts(&sims);
     let free_encoded = encode_all(&encoder, &free_texts.iter().map(|(_, t)| t.clone()).collect::<Vec<_>>())?;
     let mut tallies = Tallies::default();
+    let bar = groupjoin_nn::train::progress_bar(sims.len() as u64, "scenes");
     for (i, s) in sims.iter().enumerate() {
         let spectral = Prepared::new(s, &labels, &cfg)?;
         tallies.add(&ranker, s, &spectral, &texts[i], (free_texts[i].0, &free_encoded[i]))?;
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     tallies.print(count, seed);
     Ok(ExitCode::SUCCESS)
 }

@@ -133,7 +133,10 @@ fn main() -> ExitCode {
 }
 
 fn simulate(count: usize, seed: u64, out: &Path, prefix: &str) -> anyhow::Result<ExitCode> {
-    groupjoin::sim::write_dataset(out, prefix, count, seed, &groupjoin::sim::SimParams::default())?;
+    let bar = groupjoin_nn::train::progress_bar(count as u64, "scenes");
+    let params = groupjoin::sim::SimParams::default();
+    groupjoin::sim::write_dataset_with(out, prefix, count, seed, &params, |_| bar.inc(1))?;
+    bar.finish_and_clear();
     eprintln!("wrote {count} scenes to {}", out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -22,6 +22,13 @@ pub struct MapFrame {
 }
 
 impl MapFrame {
+    /// The map's world outline: the corners of cells `(0, 0)`, `(size, 0)`, `(size, size)`
+    /// and `(0, size)`, counter-clockwise (the map is rotated with its group frame).
+    pub fn corners(&self) -> [Point2; 4] {
+        let n = self.size as f64;
+        [(0.0, 0.0), (n, 0.0), (n, n), (0.0, n)].map(|(x, y)| self.continuous_to_world(x, y))
+    }
+
     /// Side of a cell in metres.
     pub fn cell_metres(&self) -> f64 {
         2.0 * self.half * self.scale / self.size as f64

@@ -17,6 +17,21 @@ pub struct ScoredPose {
     pub energy: f32,
 }
 
+/// The channels of an [`EnergyMap`] as 2-D arrays: element `(iy, ix)` is cell `(ix, iy)`
+/// of [`MapFrame`] (rows grow with the group frame's y), whose `corners` give the world
+/// outline.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapChannels {
+    /// Where the cells lie.
+    pub frame: MapFrame,
+    /// Energy per cell (lower is better; blocked cells keep the network's value).
+    pub energy: nalgebra::DMatrix<f32>,
+    /// World heading per cell, radians.
+    pub heading: nalgebra::DMatrix<f64>,
+    /// Free space per cell.
+    pub free: nalgebra::DMatrix<bool>,
+}
+
 /// An energy map with its heading field, restricted to free space.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnergyMap {
@@ -44,6 +59,17 @@ impl EnergyMap {
     /// Where the map lies.
     pub fn frame(&self) -> &MapFrame {
         &self.frame
+    }
+
+    /// The energy, heading and free-space channels as 2-D arrays with their frame.
+    pub fn channels(&self) -> MapChannels {
+        let n = self.frame.size;
+        MapChannels {
+            frame: self.frame,
+            energy: nalgebra::DMatrix::from_fn(n, n, |iy, ix| self.energy[iy * n + ix]),
+            heading: nalgebra::DMatrix::from_fn(n, n, |iy, ix| self.heading(iy * n + ix)),
+            free: nalgebra::DMatrix::from_fn(n, n, |iy, ix| self.free[iy * n + ix]),
+        }
     }
 
     /// Row-major energies (blocked cells keep the network's value; see [`Self::is_free`]).

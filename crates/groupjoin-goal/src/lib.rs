@@ -45,7 +45,7 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Tensor};
 
-pub use energy::{EnergyMap, ScoredPose};
+pub use energy::{EnergyMap, MapChannels, ScoredPose};
 pub use features::{Features, GoalInput};
 pub use frame::MapFrame;
 pub use model::{Config, Model};

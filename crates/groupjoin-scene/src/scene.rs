@@ -65,7 +65,9 @@ pub struct RobotSpec {
     pub y: f64,
     /// Heading, radians.
     pub yaw: f64,
-    /// Footprint disk radius (default: `0.3` m).
+    /// Radius of the disc the robot's footprint is modelled as (default: `0.3` m): a
+    /// joining pose keeps it clear of obstacles, the closed-loop metrics count a
+    /// collision when a person's centre comes within it plus 0.1 m.
     #[serde(default = "default_radius")]
     pub radius: f64,
 }

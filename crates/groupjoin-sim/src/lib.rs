@@ -537,13 +537,32 @@ fn person(id: u32, (p, yaw): (Point2, f64)) -> PersonSpec {
 
 /// Writes `count` scenes `{prefix}{i:05}.json` into `dir`, scene `i` seeded from `seed`
 /// on stream `i`.
+///
+/// # Errors
+/// [`SimError::Io`] naming the path, and [`simulate`]'s errors.
 pub fn write_dataset(dir: &Path, prefix: &str, count: usize, seed: u64, params: &SimParams) -> Result<()> {
+    write_dataset_with(dir, prefix, count, seed, params, |_| {})
+}
+
+/// As [`write_dataset`], calling `written(i)` after scene `i` (a progress bar).
+///
+/// # Errors
+/// As [`write_dataset`].
+pub fn write_dataset_with(
+    dir: &Path,
+    prefix: &str,
+    count: usize,
+    seed: u64,
+    params: &SimParams,
+    mut written: impl FnMut(usize),
+) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io { path: dir.to_owned(), source })?;
     for i in 0..count {
         let scene = scene_at(seed, i, prefix, params)?;
         let path = dir.join(format!("{}.json", scene.name));
         let text = serde_json::to_string(&scene).expect("a scene serialises");
         std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
+        written(i);
     }
     Ok(())
 }

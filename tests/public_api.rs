@@ -1,0 +1,119 @@
+//! A new user's program: only the public API, the prelude and what the docs say. One
+//! top-down scene holds a queue at a coffee stall, a conversation by a fountain and an
+//! audience at a stage; each is asked for by name, and the answer must be that group
+//! and a pose the rules accept.
+
+use groupjoin::geometry::math::Point2;
+use groupjoin::prelude::*;
+use groupjoin::social::{Group, JoinContext, Judge};
+
+fn square(cx: f64, cy: f64, half: f64) -> Vec<Point2> {
+    vec![
+        Point2::new(cx - half, cy - half),
+        Point2::new(cx + half, cy - half),
+        Point2::new(cx + half, cy + half),
+        Point2::new(cx - half, cy + half),
+    ]
+}
+
+struct Venue {
+    observation: Observation,
+    queue: Vec<Person>,
+    conversation: Vec<Person>,
+    audience: Vec<Person>,
+    stage: Point2,
+}
+
+fn venue() -> Venue {
+    // A queue of four facing +x towards a coffee stall at (5, 0).
+    let queue: Vec<Person> =
+        (0..4).map(|i| Person::new(i, Point2::new(4.0 - 0.8 * i as f64, 0.0), Some(0.0))).collect();
+    // Four people around (0, 7), facing the centre.
+    let conversation: Vec<Person> = (0..4)
+        .map(|i| {
+            let a = std::f64::consts::FRAC_PI_2 * i as f64 + 0.3;
+            Person::new(10 + i, Point2::new(0.9 * a.cos(), 7.0 + 0.9 * a.sin()), Some(a + std::f64::consts::PI))
+        })
+        .collect();
+    // Two rows of three facing a stage at (-8, 0).
+    let stage = Point2::new(-8.0, 0.0);
+    let audience: Vec<Person> = (0..6)
+        .map(|i| {
+            let (row, seat) = ((i / 3) as f64, (i % 3) as f64 - 1.0);
+            let p = Point2::new(-6.0 + 0.9 * row, 1.0 * seat);
+            let d = stage - p;
+            Person::new(20 + i, p, Some(d.y.atan2(d.x)))
+        })
+        .collect();
+    let everyone: Vec<Person> = queue.iter().chain(&conversation).chain(&audience).copied().collect();
+    let observation = Observation::top_down(Pose2::new(-1.0, -4.0, 1.57), everyone)
+        .with_landmark("coffee stall", square(5.0, 0.0, 0.4))
+        .with_landmark("fountain", square(0.0, 8.6, 0.4))
+        .with_landmark("stage", square(-8.5, 0.0, 0.6));
+    Venue { observation, queue, conversation, audience, stage }
+}
+
+fn ids(people: &[Person]) -> Vec<PersonId> {
+    people.iter().map(|p| p.id).collect()
+}
+
+fn check(pipeline: &Pipeline, venue: &Venue, text: &str, group: Group) {
+    let goal = pipeline.join_goal(&venue.observation, text).unwrap();
+    let mut want = ids(&group.members);
+    want.sort_unstable();
+    let mut got = goal.group.clone();
+    got.sort_unstable();
+    assert_eq!(got, want, "{text}");
+    assert_eq!(goal.topology, Some(group.topology), "{text}");
+    let members = want.clone();
+    let others: Vec<Person> = venue
+        .queue
+        .iter()
+        .chain(&venue.conversation)
+        .chain(&venue.audience)
+        .filter(|p| !members.contains(&p.id))
+        .copied()
+        .collect();
+    let judge = Judge::new(&JoinContext::new(group).with_others(others)).unwrap();
+    let best: &ScoredPose = goal.best().expect("a pose");
+    let verdict = judge.judge(&best.pose);
+    assert!(verdict.pose(), "{text}: {:?} breaks {:?}", best.pose, verdict.broken);
+    let map: &EnergyMap = &goal.map;
+    let channels = map.channels();
+    assert_eq!(channels.energy.nrows(), map.frame().size);
+    let hypotheses: &[RankedHypothesis] = &goal.hypotheses;
+    assert!(hypotheses.windows(2).all(|w| w[0].score >= w[1].score));
+}
+
+#[test]
+fn a_new_user_asks_for_each_group_of_a_venue() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let v = venue();
+    check(&pipeline, &v, "Join the queue at the coffee stall.", Group::new(Topology::Queue, v.queue.clone()));
+    check(
+        &pipeline,
+        &v,
+        "Join the people chatting by the fountain.",
+        Group::new(Topology::Conversation, v.conversation.clone()),
+    );
+    check(
+        &pipeline,
+        &v,
+        "Join the audience watching the stage.",
+        Group::new(Topology::Audience, v.audience.clone()).with_focal(v.stage),
+    );
+}
+
+#[test]
+fn the_k_best_groups_come_from_one_call() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let v = venue();
+    let goals =
+        pipeline.join_goals(&v.observation, "Join the queue at the coffee stall.", 3, &JoinOptions::default()).unwrap();
+    assert_eq!(goals.len(), 3);
+    let best = pipeline.join_goal(&v.observation, "Join the queue at the coffee stall.").unwrap();
+    assert_eq!(goals[0].group, best.group);
+    assert_eq!(goals[0].modes, best.modes);
+    assert!(goals[1].topology.is_none() && goals[0].topology.is_some());
+    assert_eq!(goals[1].group, goals[0].hypotheses[1].members);
+}
