@@ -1,0 +1,64 @@
+"""Type stubs of the groupjoin bindings."""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+Vertex = Sequence[float]
+Obstacle = Union[Tuple[float, float, float], Sequence[Vertex]]
+
+class JoinGoal:
+    """The answer to one query."""
+
+    @property
+    def group(self) -> list[int]:
+        """The grounded group's member ids."""
+    @property
+    def topology(self) -> Optional[str]:
+        """"queue", "conversation" or "audience"."""
+    @property
+    def topology_probs(self) -> Optional[npt.NDArray[np.float32]]:
+        """Probabilities of queue, conversation, audience."""
+    @property
+    def hypotheses(self) -> list[Tuple[list[int], float]]:
+        """Every ranked candidate as (members, score), best first."""
+    @property
+    def poses(self) -> npt.NDArray[np.float64]:
+        """(K, 4): x, y, yaw, energy per pose, lowest energy first."""
+    @property
+    def energy_map(self) -> npt.NDArray[np.float32]:
+        """(size, size): energy per cell [iy, ix], NaN outside free space."""
+    @property
+    def extent(self) -> npt.NDArray[np.float64]:
+        """(4, 2): the map's world corners, cells (0,0), (size,0), (size,size), (0,size)."""
+    @property
+    def timings(self) -> dict[str, float]:
+        """Wall time per stage, milliseconds."""
+    def to_dict(self) -> dict[str, Any]:
+        """The groupjoin.result/1 record."""
+
+class Pipeline:
+    """The models, loaded once; threads may share one (the GIL is released per query)."""
+
+    def __init__(self, weights: Optional[Union[str, PathLike[str]]] = None) -> None:
+        """Load from a weights folder; None finds the default weights."""
+    def join_scene(
+        self, scene: Union[str, PathLike[str], dict[str, Any]], samples: int = 0, seed: int = 0
+    ) -> dict[str, Any]:
+        """Answer a groupjoin.scene/1 file or dict with its groupjoin.result/1 record."""
+    def join_goal(
+        self,
+        people: npt.ArrayLike,
+        instruction: str,
+        robot: Tuple[float, float, float] = (0.0, 0.0, 0.0),
+        obstacles: Optional[Sequence[Obstacle]] = None,
+        landmarks: Optional[Sequence[Tuple[str, Sequence[Vertex]]]] = None,
+        samples: int = 0,
+        seed: int = 0,
+        ids: Optional[Sequence[int]] = None,
+        robot_radius: float = 0.3,
+    ) -> JoinGoal:
+        """Ground the group `instruction` names among `people` ((N, 3) x, y, yaw with NaN
+        for an unknown facing, or (N, 2)) and predict where to join it."""

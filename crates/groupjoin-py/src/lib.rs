@@ -1,0 +1,267 @@
+//! Python bindings of groupjoin (`import groupjoin`): the facade's [`Pipeline`] as
+//! `groupjoin.Pipeline`, answering scene files or dicts with `groupjoin.result/1`
+//! records and numpy arrays of people with a `JoinGoal`. Models are loaded once; the
+//! GIL is released while a query runs, so threads may share one `Pipeline`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use groupjoin::geometry::math::Point2;
+use groupjoin::geometry::{Obstacle, Person, Pose2};
+use groupjoin::scene::{LoadedScene, parse_scene};
+use groupjoin::{JoinError, JoinGoal, JoinOptions, Observation, Pipeline};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+/// Input problems become `ValueError`, everything else `RuntimeError`; the message is the
+/// library's, which names the file and field.
+fn to_py(e: JoinError) -> PyErr {
+    match e {
+        JoinError::Observation { .. } | JoinError::Config { .. } | JoinError::Scene(_) => {
+            PyValueError::new_err(e.to_string())
+        }
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
+}
+
+fn value_error(field: &str, problem: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{field}: {problem}"))
+}
+
+/// The models, loaded once; share one across threads.
+#[pyclass(name = "Pipeline", module = "groupjoin", frozen)]
+struct PyPipeline {
+    inner: Arc<Pipeline>,
+}
+
+/// The answer to one query.
+#[pyclass(name = "JoinGoal", module = "groupjoin", frozen)]
+struct PyJoinGoal {
+    goal: JoinGoal,
+    scene: String,
+}
+
+fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// People from an `(N, 3)` array of x, y, yaw (NaN = unknown facing) or an `(N, 2)` one.
+fn people_from(array: &PyReadonlyArray2<'_, f64>, ids: Option<Vec<u32>>) -> PyResult<Vec<Person>> {
+    let a = array.as_array();
+    let (n, cols) = a.dim();
+    if cols != 2 && cols != 3 {
+        return Err(value_error("people", format!("has shape ({n}, {cols}); expected (N, 3) of x, y, yaw or (N, 2)")));
+    }
+    let ids = match ids {
+        Some(ids) if ids.len() != n => {
+            return Err(value_error("ids", format!("has {} entries for {n} people", ids.len())));
+        }
+        Some(ids) => ids,
+        None => (0..n as u32).collect(),
+    };
+    Ok((0..n)
+        .map(|i| {
+            let yaw = (cols == 3).then(|| a[[i, 2]]).filter(|y| !y.is_nan());
+            Person::new(ids[i], Point2::new(a[[i, 0]], a[[i, 1]]), yaw)
+        })
+        .collect())
+}
+
+/// An obstacle: `(x, y, r)` is a circle, a sequence of `(x, y)` vertices a polygon.
+fn obstacle_from(i: usize, item: &Bound<'_, PyAny>) -> PyResult<Obstacle> {
+    let field = format!("obstacles[{i}]");
+    if let Ok((x, y, r)) = item.extract::<(f64, f64, f64)>() {
+        return Obstacle::circle(Point2::new(x, y), r).map_err(|e| value_error(&field, e));
+    }
+    let rows: Vec<Vec<f64>> =
+        item.extract().map_err(|_| value_error(&field, "is neither (x, y, r) nor a sequence of (x, y) vertices"))?;
+    let vertices = vertices_from(&field, &rows)?;
+    Obstacle::polygon(vertices).map_err(|e| value_error(&field, e))
+}
+
+fn vertices_from(field: &str, rows: &[Vec<f64>]) -> PyResult<Vec<Point2>> {
+    rows.iter()
+        .enumerate()
+        .map(|(j, r)| match r.as_slice() {
+            [x, y] => Ok(Point2::new(*x, *y)),
+            _ => Err(value_error(&format!("{field}[{j}]"), format!("has {} numbers; expected x, y", r.len()))),
+        })
+        .collect()
+}
+
+#[pymethods]
+impl PyPipeline {
+    /// Loads the models from `weights` (a folder holding `text-encoder/`, `ranker/` and
+    /// `goal/`); `None` finds the default weights as the library does
+    /// (`GROUPJOIN_WEIGHTS`, else the checkout's `weights/`).
+    #[new]
+    #[pyo3(signature = (weights=None))]
+    fn new(py: Python<'_>, weights: Option<PathBuf>) -> PyResult<Self> {
+        let dir = weights.unwrap_or_else(groupjoin::default_weights_dir);
+        let inner = py.detach(|| Pipeline::from_dir(&dir)).map_err(to_py)?;
+        Ok(Self { inner: Arc::new(inner) })
+    }
+
+    /// Answers one scene (a `groupjoin.scene/1` file path or the same document as a
+    /// dict) with its `groupjoin.result/1` record as a dict, as `groupjoin join` prints
+    /// it.
+    #[pyo3(signature = (scene, samples=0, seed=0))]
+    fn join_scene<'py>(
+        &self,
+        py: Python<'py>,
+        scene: &Bound<'py, PyAny>,
+        samples: usize,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let loaded = if scene.is_instance_of::<PyDict>() {
+            let text: String = py.import("json")?.call_method1("dumps", (scene,))?.extract()?;
+            let parsed = parse_scene(Path::new("<dict>"), &text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            LoadedScene::from_scene("<dict>", parsed).map_err(|e| PyValueError::new_err(e.to_string()))?
+        } else {
+            let path: PathBuf =
+                if scene.is_instance_of::<PyString>() { scene.extract::<String>()?.into() } else { scene.extract()? };
+            LoadedScene::load(&path).map_err(|e| PyValueError::new_err(e.to_string()))?
+        };
+        let observation = Observation::from_scene(&loaded);
+        let opts = JoinOptions { modes: 5, samples, seed };
+        let inner = Arc::clone(&self.inner);
+        let text = loaded.scene.instruction.clone();
+        let goal = py.detach(move || inner.join_goal_with(&observation, &text, &opts)).map_err(to_py)?;
+        json_to_py(py, &goal.to_result(&loaded.scene.name).to_json_line())
+    }
+
+    /// Grounds the group `instruction` names among `people` and predicts where to join
+    /// it. `people` is a numpy array of shape (N, 3) of x, y, yaw (NaN for an unknown
+    /// facing) or (N, 2); `ids` names them (default 0..N). `obstacles` are `(x, y, r)`
+    /// circles or sequences of `(x, y)` vertices; `landmarks` maps labels to outlines.
+    #[pyo3(signature = (people, instruction, robot=(0.0, 0.0, 0.0), obstacles=None, landmarks=None, samples=0, seed=0, ids=None, robot_radius=0.3))]
+    #[expect(clippy::too_many_arguments, reason = "the Python signature, keyword arguments with defaults")]
+    fn join_goal(
+        &self,
+        py: Python<'_>,
+        people: PyReadonlyArray2<'_, f64>,
+        instruction: &str,
+        robot: (f64, f64, f64),
+        obstacles: Option<Vec<Bound<'_, PyAny>>>,
+        landmarks: Option<Vec<(String, Vec<Vec<f64>>)>>,
+        samples: usize,
+        seed: u64,
+        ids: Option<Vec<u32>>,
+        robot_radius: f64,
+    ) -> PyResult<PyJoinGoal> {
+        let people = people_from(&people, ids)?;
+        let mut observation =
+            Observation::top_down(Pose2::new(robot.0, robot.1, robot.2), people).with_robot_radius(robot_radius);
+        let obstacles = obstacles.unwrap_or_default();
+        observation.obstacles =
+            obstacles.iter().enumerate().map(|(i, o)| obstacle_from(i, o)).collect::<PyResult<_>>()?;
+        for (i, (label, outline)) in landmarks.unwrap_or_default().into_iter().enumerate() {
+            let vertices = vertices_from(&format!("landmarks[{i}]"), &outline)?;
+            observation = observation.with_landmark(label, vertices);
+        }
+        let opts = JoinOptions { modes: 5, samples, seed };
+        let inner = Arc::clone(&self.inner);
+        let text = instruction.to_owned();
+        let goal = py.detach(move || inner.join_goal_with(&observation, &text, &opts)).map_err(to_py)?;
+        Ok(PyJoinGoal { goal, scene: String::new() })
+    }
+}
+
+#[pymethods]
+impl PyJoinGoal {
+    /// The grounded group's member ids.
+    #[getter]
+    fn group(&self) -> Vec<u32> {
+        self.goal.group.clone()
+    }
+
+    /// Its topology: `"queue"`, `"conversation"` or `"audience"`.
+    #[getter]
+    fn topology(&self) -> Option<&'static str> {
+        self.goal.topology.map(|t| t.as_str())
+    }
+
+    /// Every ranked candidate as `(members, score)`, best first.
+    #[getter]
+    fn hypotheses(&self) -> Vec<(Vec<u32>, f64)> {
+        self.goal.hypotheses.iter().map(|h| (h.members.clone(), h.score)).collect()
+    }
+
+    /// The joining poses, one row of x, y, yaw, energy each, lowest energy first: the
+    /// samples when some were asked for, else the distinct modes.
+    #[getter]
+    fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let poses = if self.goal.samples.is_empty() { &self.goal.modes } else { &self.goal.samples };
+        let rows: Vec<Vec<f64>> =
+            poses.iter().map(|p| vec![p.pose.x, p.pose.y, p.pose.yaw, f64::from(p.energy)]).collect();
+        if rows.is_empty() {
+            return Ok(PyArray2::zeros(py, [0, 4], false));
+        }
+        Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// The energy map as a 2-D array: element `[iy, ix]` is cell `(ix, iy)` of the map's
+    /// group-aligned frame (see `extent`); lower is better, NaN outside free space.
+    #[getter]
+    fn energy_map<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let c = self.goal.map.channels();
+        let rows: Vec<Vec<f32>> = (0..c.energy.nrows())
+            .map(|iy| {
+                (0..c.energy.ncols()).map(|ix| if c.free[(iy, ix)] { c.energy[(iy, ix)] } else { f32::NAN }).collect()
+            })
+            .collect();
+        Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// The map's world corners, shape (4, 2): cells `(0, 0)`, `(size, 0)`, `(size, size)`,
+    /// `(0, size)` (the map is rotated with its group's frame).
+    #[getter]
+    fn extent<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows: Vec<Vec<f64>> = self.goal.map.frame().corners().iter().map(|p| vec![p.x, p.y]).collect();
+        Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// Wall time per stage, milliseconds.
+    #[getter]
+    fn timings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let t = self.goal.timing;
+        let d = PyDict::new(py);
+        for (k, v) in [
+            ("project", t.project),
+            ("hypotheses", t.hypotheses),
+            ("text", t.text),
+            ("ranking", t.ranking),
+            ("goal", t.goal),
+            ("total", t.total),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// The topology head's probabilities of queue, conversation, audience.
+    #[getter]
+    fn topology_probs<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f32>>> {
+        self.goal.topology_probs.map(|p| PyArray1::from_slice(py, &p))
+    }
+
+    /// The `groupjoin.result/1` record as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        json_to_py(py, &self.goal.to_result(&self.scene).to_json_line())
+    }
+
+    fn __repr__(&self) -> String {
+        let topology = self.topology().map_or("None".to_owned(), |t| format!("'{t}'"));
+        format!("JoinGoal(group={:?}, topology={topology}, poses={})", self.goal.group, self.goal.modes.len())
+    }
+}
+
+/// The compiled module, imported by the `groupjoin` package.
+#[pymodule]
+fn _groupjoin(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPipeline>()?;
+    m.add_class::<PyJoinGoal>()?;
+    Ok(())
+}
