@@ -159,7 +159,7 @@ impl Track {
 /// A robot joining one group over time.
 #[derive(Debug)]
 pub struct JoinSession<'p> {
-    pipeline: &'p Pipeline,
+    pipeline: PipelineRef<'p>,
     instruction: String,
     config: SessionConfig,
     options: JoinOptions,
@@ -174,6 +174,39 @@ pub struct JoinSession<'p> {
     planner: Planner,
     world: Option<LocalWorld>,
     robot_radius: f64,
+}
+
+/// The session's pipeline: borrowed, or shared by reference counting (for callers that
+/// cannot hold a borrow, such as the Python bindings).
+#[derive(Debug, Clone)]
+enum PipelineRef<'p> {
+    Borrowed(&'p Pipeline),
+    Shared(std::sync::Arc<Pipeline>),
+}
+
+impl std::ops::Deref for PipelineRef<'_> {
+    type Target = Pipeline;
+    fn deref(&self) -> &Pipeline {
+        match self {
+            Self::Borrowed(p) => p,
+            Self::Shared(p) => p,
+        }
+    }
+}
+
+impl JoinSession<'static> {
+    /// A session that shares ownership of its pipeline, with these parameters.
+    ///
+    /// # Errors
+    /// As [`JoinSession::with_config`].
+    pub fn shared(
+        pipeline: std::sync::Arc<Pipeline>,
+        instruction: impl Into<String>,
+        config: SessionConfig,
+        planner: DwaConfig,
+    ) -> Result<Self> {
+        Self::build(PipelineRef::Shared(pipeline), instruction.into(), config, planner)
+    }
 }
 
 impl<'p> JoinSession<'p> {
@@ -196,7 +229,15 @@ impl<'p> JoinSession<'p> {
         config: SessionConfig,
         planner: DwaConfig,
     ) -> Result<Self> {
-        let instruction = instruction.into();
+        Self::build(PipelineRef::Borrowed(pipeline), instruction.into(), config, planner)
+    }
+
+    fn build(
+        pipeline: PipelineRef<'p>,
+        instruction: String,
+        config: SessionConfig,
+        planner: DwaConfig,
+    ) -> Result<Self> {
         if instruction.trim().is_empty() {
             return Err(JoinError::observation("instruction", ObservationProblem::Blank));
         }

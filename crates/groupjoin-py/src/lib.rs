@@ -6,10 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use groupjoin::dwa::{DwaConfig, Mode, RobotState};
 use groupjoin::geometry::math::Point2;
 use groupjoin::geometry::{Obstacle, Person, Pose2};
 use groupjoin::scene::{LoadedScene, parse_scene};
-use groupjoin::{JoinError, JoinGoal, JoinOptions, Observation, Pipeline};
+use groupjoin::{GoalSwitch, JoinError, JoinGoal, JoinOptions, JoinSession, Observation, Pipeline, SessionConfig};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -91,6 +92,133 @@ fn vertices_from(field: &str, rows: &[Vec<f64>]) -> PyResult<Vec<Point2>> {
         .collect()
 }
 
+/// A top-down observation from the Python arguments of `join_goal` and `Session.observe`.
+fn observation_from(
+    people: &PyReadonlyArray2<'_, f64>,
+    ids: Option<Vec<u32>>,
+    robot: (f64, f64, f64),
+    obstacles: Option<Vec<Bound<'_, PyAny>>>,
+    landmarks: Option<Vec<(String, Vec<Vec<f64>>)>>,
+    robot_radius: f64,
+) -> PyResult<Observation> {
+    let people = people_from(people, ids)?;
+    let mut observation =
+        Observation::top_down(Pose2::new(robot.0, robot.1, robot.2), people).with_robot_radius(robot_radius);
+    let obstacles = obstacles.unwrap_or_default();
+    observation.obstacles = obstacles.iter().enumerate().map(|(i, o)| obstacle_from(i, o)).collect::<PyResult<_>>()?;
+    for (i, (label, outline)) in landmarks.unwrap_or_default().into_iter().enumerate() {
+        let vertices = vertices_from(&format!("landmarks[{i}]"), &outline)?;
+        observation = observation.with_landmark(label, vertices);
+    }
+    Ok(observation)
+}
+
+/// The paper's online rule around the local planner, over time-stamped frames.
+#[pyclass(name = "Session", module = "groupjoin")]
+struct PySession {
+    inner: JoinSession<'static>,
+}
+
+fn switch_dict<'py>(py: Python<'py>, s: &GoalSwitch) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t", s.t)?;
+    d.set_item("x", s.goal.x)?;
+    d.set_item("y", s.goal.y)?;
+    d.set_item("yaw", s.goal.yaw)?;
+    d.set_item("reason", s.reason.as_str())?;
+    d.set_item("group", s.group.clone())?;
+    Ok(d)
+}
+
+#[pymethods]
+impl PySession {
+    /// A session joining the group `instruction` names, with the default online rule
+    /// and planner.
+    #[new]
+    fn new(pipeline: &Bound<'_, PyPipeline>, instruction: &str) -> PyResult<Self> {
+        let inner = JoinSession::shared(
+            Arc::clone(&pipeline.get().inner),
+            instruction,
+            SessionConfig::default(),
+            DwaConfig::default(),
+        )
+        .map_err(to_py)?;
+        Ok(Self { inner })
+    }
+
+    /// Runs the pipeline on a frame taken at time `t` (s) (arguments as
+    /// `Pipeline.join_goal`) and applies the online rule; returns the goal switch it
+    /// caused as a dict (`t`, `x`, `y`, `yaw`, `reason`, `group`), or `None`.
+    #[pyo3(signature = (t, people, robot=(0.0, 0.0, 0.0), obstacles=None, landmarks=None, ids=None, robot_radius=0.3))]
+    #[expect(clippy::too_many_arguments, reason = "the Python signature, keyword arguments with defaults")]
+    fn observe<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        people: PyReadonlyArray2<'py, f64>,
+        robot: (f64, f64, f64),
+        obstacles: Option<Vec<Bound<'py, PyAny>>>,
+        landmarks: Option<Vec<(String, Vec<Vec<f64>>)>>,
+        ids: Option<Vec<u32>>,
+        robot_radius: f64,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let observation = observation_from(&people, ids, robot, obstacles, landmarks, robot_radius)?;
+        let inner = &mut self.inner;
+        let switch = py.detach(move || inner.observe(t, &observation)).map_err(to_py)?;
+        switch.map(|s| switch_dict(py, &s)).transpose()
+    }
+
+    /// Updates the people tracks from a tracker's frame at time `t` (s).
+    #[pyo3(signature = (t, people, ids=None))]
+    fn track(&mut self, t: f64, people: PyReadonlyArray2<'_, f64>, ids: Option<Vec<u32>>) -> PyResult<()> {
+        let people = people_from(&people, ids)?;
+        self.inner.track(t, &people);
+        Ok(())
+    }
+
+    /// The velocity command `(v, w, mode)` for the robot at `(x, y, yaw)` moving at
+    /// `(v, w)`; `mode` is `"approach"`, `"rotate"`, `"arrived"` or `"blocked"`. `None`
+    /// before the first goal.
+    #[pyo3(signature = (x, y, yaw, v=0.0, w=0.0))]
+    fn command(&mut self, x: f64, y: f64, yaw: f64, v: f64, w: f64) -> PyResult<Option<(f64, f64, &'static str)>> {
+        let state = RobotState { pose: Pose2::new(x, y, yaw), v, w };
+        let cmd = self.inner.command(&state).map_err(to_py)?;
+        Ok(cmd.map(|c| {
+            let mode = match c.mode {
+                Mode::Approach => "approach",
+                Mode::Rotate => "rotate",
+                Mode::Arrived => "arrived",
+                Mode::Blocked => "blocked",
+            };
+            (c.v, c.w, mode)
+        }))
+    }
+
+    /// The current goal `(x, y, yaw)`, or `None`.
+    #[getter]
+    fn goal(&self) -> Option<(f64, f64, f64)> {
+        self.inner.goal().map(|g| (g.x, g.y, g.yaw))
+    }
+
+    /// The adopted membership, sorted.
+    #[getter]
+    fn group(&self) -> Vec<u32> {
+        self.inner.group().to_vec()
+    }
+
+    /// Every goal switch so far.
+    #[getter]
+    fn switch_count(&self) -> usize {
+        self.inner.switch_count()
+    }
+
+    /// The logged goal switches, oldest first.
+    #[getter]
+    fn switches<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.inner.switches().map(|s| switch_dict(py, s)).collect()
+    }
+}
+
 #[pymethods]
 impl PyPipeline {
     /// Loads the models from `weights` (a folder holding `text-encoder/`, `ranker/` and
@@ -151,16 +279,7 @@ impl PyPipeline {
         ids: Option<Vec<u32>>,
         robot_radius: f64,
     ) -> PyResult<PyJoinGoal> {
-        let people = people_from(&people, ids)?;
-        let mut observation =
-            Observation::top_down(Pose2::new(robot.0, robot.1, robot.2), people).with_robot_radius(robot_radius);
-        let obstacles = obstacles.unwrap_or_default();
-        observation.obstacles =
-            obstacles.iter().enumerate().map(|(i, o)| obstacle_from(i, o)).collect::<PyResult<_>>()?;
-        for (i, (label, outline)) in landmarks.unwrap_or_default().into_iter().enumerate() {
-            let vertices = vertices_from(&format!("landmarks[{i}]"), &outline)?;
-            observation = observation.with_landmark(label, vertices);
-        }
+        let observation = observation_from(&people, ids, robot, obstacles, landmarks, robot_radius)?;
         let opts = JoinOptions { modes: 5, samples, seed };
         let inner = Arc::clone(&self.inner);
         let text = instruction.to_owned();
@@ -263,5 +382,6 @@ impl PyJoinGoal {
 fn _groupjoin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPipeline>()?;
     m.add_class::<PyJoinGoal>()?;
+    m.add_class::<PySession>()?;
     Ok(())
 }

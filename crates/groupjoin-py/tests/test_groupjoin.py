@@ -149,3 +149,32 @@ def test_the_readme_example_runs():
         exec(compile(block.group(1), "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
+
+
+def test_a_session_drives_to_the_queue(pipeline):
+    queue, stall = coffee_queue()
+    session = groupjoin.Session(pipeline, "Join the queue at the coffee stall.")
+    x, y, yaw, v, w = 0.0, -3.0, 0.5, 0.0, 0.0
+    assert session.command(x, y, yaw) is None, "no goal before the first frame"
+    first = session.observe(0.0, queue, robot=(x, y, yaw), landmarks=[("coffee stall", stall)])
+    assert first["reason"] == "initial" and sorted(first["group"]) == [0, 1, 2, 3]
+    mode = None
+    for k in range(600):
+        if k % 5 == 0:
+            session.observe(0.1 * k, queue, robot=(x, y, yaw), landmarks=[("coffee stall", stall)])
+        session.track(0.1 * k, queue)
+        v, w, mode = session.command(x, y, yaw, v, w)
+        if mode == "arrived":
+            break
+        # Exact unicycle step, as the planner's rollouts.
+        if abs(w) < 1e-9:
+            x, y = x + v * 0.1 * np.cos(yaw), y + v * 0.1 * np.sin(yaw)
+        else:
+            x, y = x + v / w * (np.sin(yaw + w * 0.1) - np.sin(yaw)), y - v / w * (np.cos(yaw + w * 0.1) - np.cos(yaw))
+        yaw = yaw + w * 0.1
+    assert mode == "arrived"
+    gx, gy, _ = session.goal
+    assert np.hypot(x - gx, y - gy) < 0.25 and x < 1.6
+    assert session.switch_count == len(session.switches) >= 1
+    with pytest.raises(ValueError, match="instruction"):
+        groupjoin.Session(pipeline, " ")

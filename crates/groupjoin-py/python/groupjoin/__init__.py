@@ -14,11 +14,10 @@ files.
 >>> goal.group, goal.topology
 ([0, 1, 2, 3], 'queue')
 
-The online rule and the local planner (`groupjoin::JoinSession` in Rust) are not bound
-yet; drive from Python with `join_goal` per frame, or use the `groupjoin navigate`
-command line.
+`Session` is the paper's online rule around the people-aware DWA planner: feed it
+frames (`observe`, `track`) and ask for velocity commands (`command`).
 """
 
-from ._groupjoin import JoinGoal, Pipeline
+from ._groupjoin import JoinGoal, Pipeline, Session
 
-__all__ = ["JoinGoal", "Pipeline"]
+__all__ = ["JoinGoal", "Pipeline", "Session"]

@@ -62,3 +62,34 @@ class Pipeline:
     ) -> JoinGoal:
         """Ground the group `instruction` names among `people` ((N, 3) x, y, yaw with NaN
         for an unknown facing, or (N, 2)) and predict where to join it."""
+
+class Session:
+    """The online rule (keep the goal while the group holds, adopt a new membership after
+    3 frames) around the people-aware DWA planner."""
+
+    def __init__(self, pipeline: Pipeline, instruction: str) -> None: ...
+    def observe(
+        self,
+        t: float,
+        people: npt.ArrayLike,
+        robot: Tuple[float, float, float] = (0.0, 0.0, 0.0),
+        obstacles: Optional[Sequence[Obstacle]] = None,
+        landmarks: Optional[Sequence[Tuple[str, Sequence[Vertex]]]] = None,
+        ids: Optional[Sequence[int]] = None,
+        robot_radius: float = 0.3,
+    ) -> Optional[dict[str, Any]]:
+        """Ground a frame taken at time t; the goal switch it caused, if any."""
+    def track(self, t: float, people: npt.ArrayLike, ids: Optional[Sequence[int]] = None) -> None:
+        """Update the people tracks from a tracker's frame."""
+    def command(
+        self, x: float, y: float, yaw: float, v: float = 0.0, w: float = 0.0
+    ) -> Optional[Tuple[float, float, str]]:
+        """(v, w, mode) for the robot's state; None before the first goal."""
+    @property
+    def goal(self) -> Optional[Tuple[float, float, float]]: ...
+    @property
+    def group(self) -> list[int]: ...
+    @property
+    def switch_count(self) -> int: ...
+    @property
+    def switches(self) -> list[dict[str, Any]]: ...
