@@ -228,7 +228,15 @@ fn loo_rows(
     for &method in methods {
         let report: PoseReport = match (method, goal) {
             // The lowest-energy mode is scored; the top 3 modes give the best-of-3 distance.
-            ("model", Some(g)) => score(scenes, 1, |s| g.poses(s, 3, false, 0).unwrap_or_default())?,
+            ("model", Some(g)) => {
+                let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, &format!("{name} scenes"));
+                let report = score(scenes, 1, |s| {
+                    bar.inc(1);
+                    g.poses(s, 3, false, 0).unwrap_or_default()
+                })?;
+                bar.finish_and_clear();
+                report
+            }
             _ => {
                 let b = baseline(method, regression)?;
                 score(scenes, 1, |s| b.poses(s, 1))?
