@@ -191,6 +191,16 @@ fn check(cfg: &TrialConfig) -> Result<()> {
     Ok(())
 }
 
+/// A scene's robot, obstacles and landmarks with nobody in view yet: the frame each
+/// perceived observation of a trial or a soak fills with people.
+fn scene_frame(scene: &Scene) -> Result<Observation> {
+    let mut frame = Observation::top_down(scene.robot.pose(), Vec::new())
+        .with_obstacles(scene.obstacle_shapes()?)
+        .with_robot_radius(scene.robot.radius);
+    frame.landmarks = scene.landmarks.iter().map(groupjoin_scene::LandmarkSpec::to_landmark).collect();
+    Ok(frame)
+}
+
 /// What the robot perceives of `people` from `robot`.
 fn perceive<R: Rng + ?Sized>(people: &[Person], robot: &Pose2, p: &Perception, rng: &mut R) -> Vec<Person> {
     let pos = Normal::new(0.0, p.position_noise.max(1e-12)).expect("finite sigma");
@@ -307,12 +317,7 @@ impl<'a, 'p> Run<'a, 'p> {
         }
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let crowd = Crowd::new(scene, walkers, cfg.sway, &mut rng);
-        let mut base = Observation::top_down(scene.robot.pose(), Vec::new())
-            .with_obstacles(scene.obstacle_shapes()?)
-            .with_robot_radius(scene.robot.radius);
-        for l in &scene.landmarks {
-            base = base.with_landmark(l.label.clone(), l.vertices());
-        }
+        let base = scene_frame(scene)?;
         Ok(Self {
             scene,
             cfg: *cfg,

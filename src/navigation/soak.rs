@@ -9,9 +9,9 @@ use groupjoin_scene::Scene;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{Perception, perceive};
+use super::{Perception, perceive, scene_frame};
 use crate::error::Result;
-use crate::observation::{Detection, Observation};
+use crate::observation::Detection;
 use crate::pipeline::Pipeline;
 use crate::session::JoinSession;
 
@@ -44,12 +44,7 @@ pub fn soak(pipeline: &Pipeline, scene: &Scene, frames: usize, seed: u64) -> Res
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut session = JoinSession::new(pipeline, scene.instruction.clone())?;
     let base_people = scene.persons()?;
-    let mut base = Observation::top_down(scene.robot.pose(), Vec::new())
-        .with_obstacles(scene.obstacle_shapes()?)
-        .with_robot_radius(scene.robot.radius);
-    for l in &scene.landmarks {
-        base = base.with_landmark(l.label.clone(), l.vertices());
-    }
+    let base = scene_frame(scene)?;
     let perception = Perception { dropout: 0.1, ..Perception::default() };
     let centre = groupjoin_social::group::centroid(&base_people.iter().map(|p| p.position).collect::<Vec<_>>());
     let mut visitors: Vec<Person> = Vec::new();

@@ -160,7 +160,8 @@ fn cell_costs(grid: &Grid, world: &LocalWorld, start: Point2, goal: Point2, conf
     (0..grid.len())
         .map(|i| {
             let p = grid.cell_at(i).map(|c| grid.cell_center(c))?;
-            if world.clearance(&p) < r {
+            let clearance = world.clearance(&p);
+            if clearance < r {
                 return None;
             }
             let near_ends = (p - start).norm() < FREE_AROUND || (p - goal).norm() < FREE_AROUND;
@@ -171,7 +172,7 @@ fn cell_costs(grid: &Grid, world: &LocalWorld, start: Point2, goal: Point2, conf
                     return None;
                 }
             }
-            let clearance_cost = (1.0 - (world.clearance(&p) - r) / config.inflation).clamp(0.0, 1.0);
+            let clearance_cost = (1.0 - (clearance - r) / config.inflation).clamp(0.0, 1.0);
             let social_cost = if config.people_aware { (social(&p) - goal_social).max(0.0) } else { 0.0 };
             Some(1.0 + clearance_cost + 3.0 * social_cost)
         })

@@ -3,7 +3,7 @@
 //! keep-out regions that a polite robot does not enter: a conversation's o-space and
 //! the gaps between the members of a queue.
 
-use groupjoin_geometry::math::{Point2, Vector2};
+use groupjoin_geometry::math::{Point2, Vector2, segment_distance};
 use groupjoin_geometry::{Grid, Obstacle};
 
 use crate::error::{DwaError, Result};
@@ -72,17 +72,6 @@ impl Keepout {
             Self::Segment { a, b, clearance } => clearance - segment_distance(p, &a, &b),
         }
     }
-}
-
-/// Distance from `p` to the segment `ab`.
-pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    if len2 < 1e-18 {
-        return (p - a).norm();
-    }
-    let t = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
-    (p - (a + ab * t)).norm()
 }
 
 /// Distances to the nearest obstacle sampled on a grid, so that a rollout's clearance

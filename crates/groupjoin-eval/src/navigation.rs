@@ -16,6 +16,7 @@ use groupjoin_geometry::math::Point2;
 use groupjoin_scene::{Scene, Trajectory};
 
 use crate::error::Result;
+use crate::poses::median;
 
 /// A person's centre within the radius plus this counts as a collision, m.
 pub const COLLISION_MARGIN: f64 = 0.1;
@@ -99,15 +100,6 @@ pub struct NavSummary {
     pub psv_mean: f64,
     /// Median personal-space violation, s.
     pub psv_median: f64,
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 impl NavSummary {

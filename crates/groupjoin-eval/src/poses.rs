@@ -80,7 +80,11 @@ where
     Ok(PoseReport { rows: validity_rows(&outcomes, k), agreement, broken })
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// The median of `v` (sorting it), NaN when empty.
+pub(crate) fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }

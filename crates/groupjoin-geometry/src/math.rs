@@ -62,6 +62,14 @@ pub fn heading_of(v: &Vector2) -> Option<Real> {
     (v.norm() > DEFAULT_EPSILON).then(|| normalize_angle(v.y.atan2(v.x)))
 }
 
+/// Distance from `p` to the segment `a -> b` (to `a` when the segment is a point).
+pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> Real {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
+}
+
 /// The unit facing vector `(cos yaw, sin yaw)`.
 pub fn facing(yaw: Real) -> Vector2 {
     Vector2::new(yaw.cos(), yaw.sin())

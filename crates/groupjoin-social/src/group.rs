@@ -17,13 +17,9 @@ pub fn mean_radius(points: &[Point2]) -> f64 {
     points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
 }
 
-/// Distance from `p` to the segment `a -> b`.
-pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> f64 {
-    let ab = b - a;
-    let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + ab * t)).norm()
-}
+/// Distance from `p` to the segment `a -> b` (the geometry crate's, which the planner
+/// shares).
+pub use groupjoin_geometry::math::segment_distance;
 
 /// The direction a queue faces at its tail, unit length: from the last member towards
 /// the one ahead, or a lone member's facing. `None` when it is undefined (one member of
