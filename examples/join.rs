@@ -9,8 +9,6 @@
 //! a conversation) and `queue_coffee_rgbd.json` (people placed from boxes and depth).
 
 use anyhow::Context;
-use groupjoin::geometry::PlacementParams;
-use groupjoin::geometry::Pose2;
 use groupjoin::prelude::*;
 
 fn main() -> anyhow::Result<()> {
@@ -41,23 +39,10 @@ fn main() -> anyhow::Result<()> {
         t.project, t.hypotheses, t.text, t.ranking, t.goal, t.total
     );
 
-    // The picture needs everyone on the ground plane, RGB-D people included.
-    let mut scene = loaded.scene.clone();
-    for (spec, p) in scene.people.iter_mut().zip(loaded.place_people(&PlacementParams::default())?) {
-        (spec.x, spec.y) = (Some(p.person.position.x), Some(p.person.position.y));
-    }
     let dir = std::path::Path::new("target/groupjoin-examples");
     std::fs::create_dir_all(dir)?;
-    let file = dir.join(format!("{}.png", scene.name));
-    let poses: Vec<Pose2> = goal.modes.iter().take(3).map(|p| p.pose).collect();
-    let map = &goal.map;
-    let layer = groupjoin_eval::picture::EnergyLayer {
-        frame: *map.frame(),
-        energy: map.energies(),
-        heading: &|i| map.heading(i),
-        free: &|i| map.is_free(i),
-    };
-    groupjoin_eval::picture::energy_map(&scene, &goal.group, &layer, &poses, &file)?;
-    println!("energy map: {}", file.display());
+    let file = dir.join(format!("{}.png", loaded.scene.name));
+    goal.save_picture(&observation, &loaded.scene.instruction, &file)?;
+    println!("picture: {}", file.display());
     Ok(())
 }

@@ -6,7 +6,7 @@ use groupjoin_goal::{EnergyMap, ScoredPose};
 use groupjoin_scene::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing, Topology};
 
 /// Per-stage wall time of one query, milliseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct StageTimes {
     /// People placement.
     pub project: f64,
@@ -39,8 +39,9 @@ impl Default for JoinOptions {
     }
 }
 
-/// The answer to one query.
-#[derive(Debug, Clone)]
+/// The answer to one query. It serialises (serde) whole, the energy map's channels
+/// included; [`JoinGoal::to_result`] gives the smaller `groupjoin.result/1` record.
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct JoinGoal {
     /// The grounded group's member ids.
     pub group: Vec<PersonId>,

@@ -45,6 +45,10 @@ pub enum JoinError {
     /// Goal prediction failed on valid input.
     #[error("goal: {0}")]
     Goal(Box<groupjoin_goal::GoalError>),
+    /// A picture could not be drawn or written (feature `eval`).
+    #[cfg(feature = "eval")]
+    #[error("picture: {0}")]
+    Picture(Box<groupjoin_eval::EvalError>),
     /// The local planner refused its parameters or input.
     #[error("planner: {0}")]
     Planner(Box<groupjoin_dwa::DwaError>),
@@ -71,6 +75,9 @@ macro_rules! boxed_from {
         })*
     };
 }
+
+#[cfg(feature = "eval")]
+boxed_from!(Picture: groupjoin_eval::EvalError);
 
 boxed_from!(
     Scene: groupjoin_scene::SceneError,

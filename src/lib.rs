@@ -35,6 +35,8 @@ mod answer;
 mod error;
 pub mod navigation;
 mod observation;
+#[cfg(feature = "eval")]
+mod picture;
 mod pipeline;
 mod session;
 

@@ -117,3 +117,27 @@ fn the_k_best_groups_come_from_one_call() {
     assert!(goals[1].topology.is_none() && goals[0].topology.is_some());
     assert_eq!(goals[1].group, goals[0].hypotheses[1].members);
 }
+
+#[test]
+fn an_answer_serialises_whole_and_draws_itself() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let v = venue();
+    let goal = pipeline.join_goal(&v.observation, "Join the queue at the coffee stall.").unwrap();
+    let json = serde_json::to_value(&goal).unwrap();
+    assert_eq!(json["group"], serde_json::json!(ids(&v.queue)));
+    assert_eq!(json["topology"], "queue");
+    let size = goal.map.frame().size;
+    assert_eq!(json["map"]["energy"].as_array().unwrap().len(), size * size);
+    assert_eq!(json["modes"][0]["pose"]["x"].as_f64().unwrap(), goal.modes[0].pose.x);
+    assert_eq!(json["hypotheses"].as_array().unwrap().len(), goal.hypotheses.len());
+
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("venue.svg");
+    goal.save_picture(&v.observation, "Join the queue at the coffee stall.", &svg).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("grounded group [0, 1, 2, 3], a queue"), "the subtitle names the group");
+    let png = dir.path().join("venue.png");
+    goal.save_picture(&v.observation, "Join the queue at the coffee stall.", &png).unwrap();
+    let image = image::open(&png).unwrap();
+    assert!(image.width().max(image.height()) >= 800);
+}

@@ -124,10 +124,14 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
         EvalCommand::Hypotheses { data, intervals, weights } => {
             let datasets = Dataset::load_dir(&data)?;
             let (mut all, mut sweep) = (Vec::new(), Vec::new());
+            let bar = groupjoin_nn::train::progress_bar(datasets.len() as u64, "datasets");
             for ds in &datasets {
+                bar.set_message(ds.name.clone());
                 all.extend(recall_rows(ds, &intervals)?);
                 sweep.extend(weight_rows(ds, &weights)?);
+                bar.inc(1);
             }
+            bar.finish_and_clear();
             println!("{}", markdown_table(&all));
             println!("{}", markdown_table(&sweep));
             Ok(ExitCode::SUCCESS)
@@ -260,13 +264,17 @@ fn loo_rows(
 
 fn validity_maps(scenes: &[PathBuf], out: &Path) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(out)?;
-    Ok(for_each_scene(scenes, |path| {
+    let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, "scenes");
+    let status = for_each_scene(scenes, |path| {
+        bar.inc(1);
         let s = LoadedScene::load(path).map_err(|e| e.to_string())?;
         let scene = with_placed_people(&s).map_err(|e| e.to_string())?;
         let png = out.join(format!("{}.validity.png", scene.name));
         groupjoin::eval::picture::validity_map(&scene, &[], &png).map_err(|e| format!("{}: {e}", path.display()))?;
         Ok(png.display().to_string())
-    }))
+    });
+    bar.finish_and_clear();
+    Ok(status)
 }
 
 /// Grounding figures and latency of a results file, on standard error (the table on

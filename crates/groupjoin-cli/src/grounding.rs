@@ -171,6 +171,11 @@ pub(crate) fn eval_grounding(seed: u64, count: usize, ranker_dir: &Path, text: &
         let spectral = Prepared::new(s, &labels, &cfg)?;
         tallies.add(&ranker, s, &spectral, &texts[i], (free_texts[i].0, &free_encoded[i]))?;
         bar.inc(1);
+        bar.set_message(format!(
+            "| F1 {:.3}, exact {:.1} %",
+            tallies.model.prf().2,
+            100.0 * tallies.model.exact_rate()
+        ));
     }
     bar.finish_and_clear();
     tallies.print(count, seed);

@@ -5,9 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use groupjoin::eval::picture::{EnergyLayer, energy_map, validity_map};
+use groupjoin::eval::picture::validity_map;
 use groupjoin::geometry::{PlacementParams, Pose2};
-use groupjoin::goal::EnergyMap;
 use groupjoin::partition::hypotheses;
 use groupjoin::scene::{JoinResult, LoadedScene, RESULT_SCHEMA, ResultPose, Timing};
 use groupjoin::{JoinOptions, Observation, Pipeline};
@@ -36,10 +35,14 @@ pub(crate) struct JoinArgs {
     /// Seed for sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Write a PNG per scene into this directory: the energy map with the chosen poses
-    /// (model), or the validity map with the pose (baselines).
+    /// Write a PNG per scene into this directory: the whole scene with the grounded group,
+    /// the other candidates and their scores, the energy map, the numbered modes and the
+    /// samples (model), or the validity map with the pose (baselines).
     #[arg(long)]
     png: Option<PathBuf>,
+    /// Write the same picture as SVG into this directory.
+    #[arg(long)]
+    svg: Option<PathBuf>,
     #[command(flatten)]
     weights: WeightDirs,
     /// Scene files.
@@ -81,7 +84,9 @@ fn predictor(args: &JoinArgs) -> anyhow::Result<Predictor> {
 
 pub(crate) fn join_cmd(args: &JoinArgs) -> anyhow::Result<ExitCode> {
     let predictor = predictor(args)?;
-    crate::answer_scenes(args.png.as_deref(), &args.scenes, |path| join_one(args, &predictor, path))
+    crate::answer_scenes(args.png.iter().chain(&args.svg).map(PathBuf::as_path), &args.scenes, |path| {
+        join_one(args, &predictor, path)
+    })
 }
 
 /// One scene's result line; errors name the file.
@@ -96,7 +101,7 @@ fn join_one(args: &JoinArgs, predictor: &Predictor, path: &Path) -> Result<Strin
             .map(|t| t.group.clone())
             .ok_or_else(|| format!("{}: truth: --oracle-group needs truth.group", path.display()))
     };
-    let (result, map) = match predictor {
+    let result = match predictor {
         Predictor::Model(pipeline) => {
             let obs = Observation::from_scene(&loaded);
             let instruction = &loaded.scene.instruction;
@@ -109,14 +114,21 @@ fn join_one(args: &JoinArgs, predictor: &Predictor, path: &Path) -> Result<Strin
                 pipeline.join_goal_with(&obs, instruction, &opts)
             }
             .map_err(|e| fail(&e))?;
-            (goal.to_result(&loaded.scene.name), Some((goal.map, goal.group)))
+            for file in picture_files(args, &loaded) {
+                goal.save_picture(&obs, instruction, &file).map_err(|e| fail(&e))?;
+            }
+            goal.to_result(&loaded.scene.name)
         }
-        Predictor::Baseline(b) => (baseline_result(b, &loaded, truth_group()?, args.samples)?, None),
+        Predictor::Baseline(b) => {
+            let result = baseline_result(b, &loaded, truth_group()?, args.samples)?;
+            let scene = with_placed_people(&loaded).map_err(|e| e.to_string())?;
+            let picked: Vec<Pose2> = result.poses.iter().map(|p| Pose2::new(p.x, p.y, p.yaw)).collect();
+            for file in picture_files(args, &loaded) {
+                validity_map(&scene, &picked, &file).map_err(|e| fail(&e))?;
+            }
+            result
+        }
     };
-    if let Some(dir) = &args.png {
-        draw(&loaded, &result, map.as_ref(), &dir.join(format!("{}.{}.png", loaded.scene.name, args.method)))
-            .map_err(|e| fail(&e))?;
-    }
     Ok(result.to_json_line())
 }
 
@@ -138,28 +150,11 @@ fn baseline_result(b: &Baseline, loaded: &LoadedScene, group: Vec<u32>, samples:
     })
 }
 
-/// The energy map with the chosen poses (model), or the validity map (baselines).
-fn draw(
-    loaded: &LoadedScene,
-    result: &JoinResult,
-    map: Option<&(EnergyMap, Vec<u32>)>,
-    file: &Path,
-) -> anyhow::Result<()> {
-    let scene = with_placed_people(loaded)?;
-    let picked: Vec<Pose2> = result.poses.iter().map(|p| Pose2::new(p.x, p.y, p.yaw)).collect();
-    match map {
-        Some((map, group)) => {
-            let layer = EnergyLayer {
-                frame: *map.frame(),
-                energy: map.energies(),
-                heading: &|i| map.heading(i),
-                free: &|i| map.is_free(i),
-            };
-            energy_map(&scene, group, &layer, &picked, file)?;
-        }
-        None => validity_map(&scene, &picked, file)?,
-    }
-    Ok(())
+/// The pictures `--png` and `--svg` ask for, one per scene and format.
+fn picture_files(args: &JoinArgs, loaded: &LoadedScene) -> Vec<PathBuf> {
+    let stem = format!("{}.{}", loaded.scene.name, args.method);
+    let png = args.png.iter().map(|dir| dir.join(format!("{stem}.png")));
+    png.chain(args.svg.iter().map(|dir| dir.join(format!("{stem}.svg")))).collect()
 }
 
 /// One line of `groupjoin hypotheses`, fields in the contract's order.

@@ -164,14 +164,14 @@ fn load_dir(dir: &Path) -> anyhow::Result<Vec<Scene>> {
     paths.iter().map(|p| Ok(with_placed_people(&LoadedScene::load(p)?)?)).collect()
 }
 
-/// Creates the picture folder, if any, then answers every scene with `each` as
+/// Creates the picture folders, then answers every scene with `each` as
 /// [`for_each_scene`] does.
-fn answer_scenes(
-    png: Option<&Path>,
+fn answer_scenes<'a>(
+    picture_dirs: impl IntoIterator<Item = &'a Path>,
     scenes: &[PathBuf],
     each: impl FnMut(&PathBuf) -> Result<String, String>,
 ) -> anyhow::Result<ExitCode> {
-    if let Some(dir) = png {
+    for dir in picture_dirs {
         std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
     }
     Ok(for_each_scene(scenes, each))
@@ -181,10 +181,17 @@ fn answer_scenes(
 /// standard error; the status is non-zero when any failed (the contract's per-scene
 /// error handling).
 fn for_each_scene<T>(items: &[T], mut each: impl FnMut(&T) -> Result<String, String>) -> ExitCode {
+    use std::io::Write;
     let mut failed = 0;
+    let mut out = std::io::stdout().lock();
     for item in items {
         match each(item) {
-            Ok(line) => println!("{line}"),
+            // A reader that went away (`| head`) ends the run quietly, not with a panic.
+            Ok(line) => {
+                if writeln!(out, "{line}").is_err() {
+                    break;
+                }
+            }
             Err(e) => {
                 eprintln!("error: {e}");
                 failed += 1;

@@ -135,6 +135,7 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
     let mut all: Vec<Vec<TrialOutcome>> = vec![Vec::new(); strategies.len()];
     let mut rows = Vec::new();
     let bar = groupjoin_nn::train::progress_bar((scenarios.len() * args.trials) as u64, "trials");
+    let mut arrived = 0;
     for kind in &scenarios {
         let mut per: Vec<Vec<TrialOutcome>> = vec![Vec::new(); strategies.len()];
         for i in 0..args.trials {
@@ -149,6 +150,10 @@ pub(crate) fn suite_cmd(args: &SuiteArgs) -> anyhow::Result<ExitCode> {
                 };
                 let record = run_trial(&pipeline, &trial.scene, &trial.walkers, &cfg)?;
                 let outcome = score_trial(&trial.scene, &record.trajectory, &record.people)?;
+                if s == 0 {
+                    arrived += usize::from(outcome.success);
+                    bar.set_message(format!("| {} arrived {arrived}/{}", strategy.as_str(), bar.position() + 1));
+                }
                 if let Some(dir) = &args.out {
                     write_trial(dir, &trial.scene, *strategy, &record, s == 0)?;
                 }

@@ -115,7 +115,7 @@ fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
-    let modes = run(&["--png", dir.path().to_str().unwrap()]);
+    let modes = run(&["--png", dir.path().to_str().unwrap(), "--svg", dir.path().to_str().unwrap()]);
     let poses = modes["poses"].as_array().unwrap();
     assert!(!poses.is_empty() && poses.len() <= 5);
     let energies: Vec<f64> = poses.iter().map(|p| p["energy"].as_f64().unwrap()).collect();
@@ -125,6 +125,11 @@ fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
     let best = &poses[0];
     assert!(best["y"].as_f64().unwrap() < -1.3 && (best["x"].as_f64().unwrap() - 4.6).abs() < 0.4, "{best}");
     assert!(dir.path().join("queue_coffee_rgbd.model.png").is_file());
+    let svg = std::fs::read_to_string(dir.path().join("queue_coffee_rgbd.model.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("Join the queue at the coffee stall"),
+        "the SVG has the instruction as its title"
+    );
     let sampled = run(&["--samples", "7", "--seed", "3"]);
     assert_eq!(sampled["poses"].as_array().unwrap().len(), 7);
     assert_eq!(sampled["poses"], run(&["--samples", "7", "--seed", "3"])["poses"], "seeded samples are reproducible");

@@ -11,9 +11,9 @@ pub enum EvalError {
     Picture {
         /// The file.
         file: PathBuf,
-        /// The encoder's or the file system's error (boxed: it is large and rare).
+        /// The drawing backend's, the encoder's or the file system's error.
         #[source]
-        source: Box<image::ImageError>,
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// A value breaks a rule of the format.
     #[error("{}: {field}: {reason}", file.display())]

@@ -10,6 +10,7 @@ use crate::math::Point2;
 
 /// Where a map lies in the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MapFrame {
     /// The canonical frame in the world.
     pub pose: Pose2,

@@ -9,7 +9,7 @@ use rand::{Rng, RngExt};
 use crate::frame::MapFrame;
 
 /// A joining pose with its energy.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScoredPose {
     /// The pose in the world frame.
     pub pose: Pose2,
@@ -32,8 +32,9 @@ pub struct MapChannels {
     pub free: nalgebra::DMatrix<bool>,
 }
 
-/// An energy map with its heading field, restricted to free space.
-#[derive(Debug, Clone, PartialEq)]
+/// An energy map with its heading field, restricted to free space. It serialises as its
+/// frame and row-major channels (`energy`, `cos`, `sin`, `free`) and the temperature.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EnergyMap {
     frame: MapFrame,
     energy: Vec<f32>,

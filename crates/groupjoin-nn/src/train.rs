@@ -191,10 +191,11 @@ fn append_log(path: &Path, line: &serde_json::Value) -> Result<()> {
 }
 
 /// A progress bar over `len` items of `unit` with rate and ETA, for any long run (the
-/// training loop's own, evaluation suites); hidden when stderr is not a terminal.
+/// training loop's own, evaluation suites), with the bar's message (a running figure) at
+/// its end; hidden when stderr is not a terminal.
 pub fn progress_bar(len: u64, unit: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
-    let template = format!("[{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}}");
+    let template = format!("[{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, eta {{eta}} {{msg}}");
     bar.set_style(ProgressStyle::with_template(&template).expect("a valid template").progress_chars("=> "));
     bar
 }
