@@ -12,7 +12,7 @@ use groupjoin::geometry::{Obstacle, Person, Pose2};
 use groupjoin::scene::{LoadedScene, parse_scene};
 use groupjoin::{GoalSwitch, JoinError, JoinGoal, JoinOptions, JoinSession, Observation, Pipeline, SessionConfig};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
@@ -42,6 +42,9 @@ struct PyPipeline {
 struct PyJoinGoal {
     goal: JoinGoal,
     scene: String,
+    /// What was asked, kept for `save_picture`.
+    observation: Observation,
+    instruction: String,
 }
 
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -282,9 +285,8 @@ impl PyPipeline {
         let observation = observation_from(&people, ids, robot, obstacles, landmarks, robot_radius)?;
         let opts = JoinOptions { modes: 5, samples, seed };
         let inner = Arc::clone(&self.inner);
-        let text = instruction.to_owned();
-        let goal = py.detach(move || inner.join_goal_with(&observation, &text, &opts)).map_err(to_py)?;
-        Ok(PyJoinGoal { goal, scene: String::new() })
+        let goal = py.detach(|| inner.join_goal_with(&observation, instruction, &opts)).map_err(to_py)?;
+        Ok(PyJoinGoal { goal, scene: String::new(), observation, instruction: instruction.to_owned() })
     }
 }
 
@@ -364,6 +366,16 @@ impl PyJoinGoal {
     #[getter]
     fn topology_probs<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f32>>> {
         self.goal.topology_probs.map(|p| PyArray1::from_slice(py, &p))
+    }
+
+    /// Draws this answer over the whole scene into `path` (SVG when it ends in `.svg`,
+    /// PNG otherwise): the instruction, the grounded group and the best other candidates
+    /// with their scores, the energy map with a colour bar, the numbered modes, the
+    /// samples, the robot, a legend and a metre scale bar. Raises `OSError` when the
+    /// file cannot be written.
+    fn save_picture(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        py.detach(|| self.goal.save_picture(&self.observation, &self.instruction, &path))
+            .map_err(|e| PyOSError::new_err(e.to_string()))
     }
 
     /// The `groupjoin.result/1` record as a dict.

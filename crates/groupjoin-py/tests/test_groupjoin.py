@@ -93,6 +93,17 @@ def test_numpy_in_and_out(pipeline):
     assert pipeline.join_goal(queue[:, :2], "Join the queue.").poses.shape[1] == 4
 
 
+def test_an_answer_draws_itself(pipeline, tmp_path):
+    queue, stall = coffee_queue()
+    goal = pipeline.join_goal(queue, "Join the queue at the coffee stall.", landmarks=[("coffee stall", stall)])
+    goal.save_picture(tmp_path / "queue.png")
+    assert (tmp_path / "queue.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    goal.save_picture(str(tmp_path / "queue.svg"))
+    assert "Join the queue at the coffee stall." in (tmp_path / "queue.svg").read_text()
+    with pytest.raises(OSError, match="no-such-dir"):
+        goal.save_picture(tmp_path / "no-such-dir" / "queue.png")
+
+
 @pytest.mark.parametrize(
     "kwargs, field",
     [

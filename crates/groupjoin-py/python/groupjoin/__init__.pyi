@@ -38,6 +38,14 @@ class JoinGoal:
         """Wall time per stage, milliseconds."""
     def to_dict(self) -> dict[str, Any]:
         """The groupjoin.result/1 record."""
+    def save_picture(self, path: Union[str, PathLike[str]]) -> None:
+        """Draws the answer over the whole scene: SVG for a .svg path, PNG otherwise.
+
+        Shows the instruction, the grounded group and the best other candidates with
+        their scores, the energy map with a colour bar, the numbered modes, the samples,
+        the robot, a legend and a metre scale bar. Raises OSError when the file cannot
+        be written.
+        """
 
 class Pipeline:
     """The models, loaded once; threads may share one (the GIL is released per query)."""
