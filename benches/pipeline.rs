@@ -61,6 +61,27 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
+/// Crowds: the 20-person scene among bystanders, 200 people within 18 m of the robot;
+/// 3,000 people within 110 m, of whom the few hundred within range are grounded among;
+/// and 3,000 within 25 m, refused by name.
+fn crowds(c: &mut Criterion) {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let opts = JoinOptions::default();
+    let mut group = c.benchmark_group("pipeline crowd");
+    group.sample_size(10);
+    for (n, radius) in [(200, 18.0), (3000, 110.0)] {
+        let (obs, text) = common::crowd(n, radius);
+        group.bench_function(format!("join_goal, {n} people within {radius} m"), |b| {
+            b.iter(|| pipeline.join_goal_with(black_box(&obs), &text, &opts).unwrap())
+        });
+    }
+    let (dense, text) = common::crowd(3000, 25.0);
+    group.bench_function("join_goal, 3000 people within 25 m (refused)", |b| {
+        b.iter(|| pipeline.join_goal_with(black_box(&dense), &text, &opts).unwrap_err())
+    });
+    group.finish();
+}
+
 /// Throughput of concurrent queries: 8 queries of the 20-person scene per iteration, by
 /// one thread, by 4 threads sharing one `Pipeline` (its model passes take turns), and by 4
 /// threads with a `Pipeline` each (nothing stops their model passes from running at once,
@@ -98,5 +119,5 @@ fn shared(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, shared);
+criterion_group!(benches, bench, crowds, shared);
 criterion_main!(benches);

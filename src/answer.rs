@@ -3,7 +3,7 @@
 
 use groupjoin_geometry::PersonId;
 use groupjoin_goal::{EnergyMap, ScoredPose};
-use groupjoin_scene::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing, Topology};
+use groupjoin_scene::{Grounding, JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing, Topology};
 
 /// Per-stage wall time of one query, milliseconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -61,9 +61,20 @@ pub struct JoinGoal {
     pub samples: Vec<ScoredPose>,
     /// Stage timings.
     pub timing: StageTimes,
+    /// How sure the grounding is: the calibrated probability that `group` is exactly the
+    /// group the instruction names, and `no_group_fits` when no candidate fits it (the
+    /// asked-for group is not in view). Then `group`, `modes` and `samples` are empty,
+    /// and `map` is the best-ranked candidate's, for inspection only. `None` from
+    /// [`Pipeline::join_group`](crate::Pipeline::join_group), which does not ground.
+    pub grounding: Option<Grounding>,
 }
 
 impl JoinGoal {
+    /// Whether a group was grounded (false when no candidate fits the instruction).
+    pub fn found(&self) -> bool {
+        !self.group.is_empty()
+    }
+
     /// The lowest-energy pose.
     pub fn best(&self) -> Option<&ScoredPose> {
         self.modes.first()
@@ -94,6 +105,7 @@ impl JoinGoal {
                 goal: Some(if ranked { t.goal } else { t.text + t.goal }),
                 total: t.total,
             },
+            grounding: self.grounding,
         }
     }
 }

@@ -116,8 +116,9 @@ pub enum ObservationProblem {
         /// How many.
         count: usize,
     },
-    /// More people than the pipeline answers for (see [`crate::MAX_PEOPLE`]).
-    #[error("{count} people in view; at most {max} are answered (keep those within range of the robot)")]
+    /// More people within [`crate::GROUNDING_RANGE`] than the pipeline answers for (see
+    /// [`crate::MAX_PEOPLE`]).
+    #[error("{count} people within {range} m of the robot; at most {max} are answered", range = crate::GROUNDING_RANGE)]
     TooManyPeople {
         /// How many.
         count: usize,

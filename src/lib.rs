@@ -42,7 +42,7 @@ mod session;
 
 pub use answer::{JoinGoal, JoinOptions, StageTimes};
 pub use error::{JoinError, ObservationProblem, Result};
-pub use observation::{Detection, Landmark, MAX_NEIGHBOUR_SPACING, MAX_PEOPLE, Observation, Rgbd};
+pub use observation::{Detection, GROUNDING_RANGE, Landmark, MAX_NEIGHBOUR_SPACING, MAX_PEOPLE, Observation, Rgbd};
 pub use pipeline::{Pipeline, default_weights_dir, join_goal};
 pub use session::{GoalSwitch, JoinSession, OnlineRule, SessionConfig, SwitchReason, keepouts_of};
 

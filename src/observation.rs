@@ -20,12 +20,19 @@ use crate::error::{JoinError, ObservationProblem, Result};
 /// positions in centimetres show up.
 pub const MAX_NEIGHBOUR_SPACING: f64 = 10.0;
 
-/// The most people one query is answered for. The ranker attends person to person for
-/// every candidate group, so its cost grows like candidates x people^2: 128 people take
-/// about 2.6 s and 1 GB, 208 people 10.6 s and 3.9 GB, and 3,000 would need hundreds of
-/// GB. A crowd beyond this bound is refused with [`ObservationProblem::TooManyPeople`]
-/// before any model runs; keep the people within range of the robot.
-pub const MAX_PEOPLE: usize = 128;
+/// How far from the robot people are grounded among, metres: a group to join is within
+/// a short walk, and a station concourse or a festival can put thousands of people in a
+/// tracker's view. People farther away are left out of candidate generation, ranking and
+/// the joining pose ([`Pipeline::join_group`](crate::Pipeline::join_group) keeps
+/// everyone, since its members are named).
+pub const GROUNDING_RANGE: f64 = 20.0;
+
+/// The most people within [`GROUNDING_RANGE`] one query is answered for. Beyond
+/// `groupjoin_ranker::local::LOCAL_CONTEXT` people the ranker scores each candidate
+/// among the people around it, so time and memory grow linearly with the candidates;
+/// a denser crowd than this is refused with [`ObservationProblem::TooManyPeople`] before
+/// any model runs.
+pub const MAX_PEOPLE: usize = 400;
 
 /// A person as the robot's perception reports them.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -221,11 +228,17 @@ impl Observation {
 }
 
 /// Checks that a group can be formed at all and answered: two people or more, at most
-/// [`MAX_PEOPLE`], and some pair within
+/// [`MAX_PEOPLE`] (call it on the people in range), and some pair within
 /// [`MAX_NEIGHBOUR_SPACING`] of each other (positions in centimetres fail here).
 ///
 /// # Errors
 /// [`ObservationProblem::TooFewPeople`] or [`ObservationProblem::Spacing`] on `people`.
+/// The people within [`GROUNDING_RANGE`] of the robot, in the same order.
+pub(crate) fn in_range(people: Vec<Person>, robot: &groupjoin_geometry::Pose2) -> Vec<Person> {
+    let at = robot.position();
+    people.into_iter().filter(|p| (p.position - at).norm() <= GROUNDING_RANGE).collect()
+}
+
 pub(crate) fn check_groupable(people: &[Person]) -> Result<()> {
     if people.len() < 2 {
         return Err(JoinError::observation("people", ObservationProblem::TooFewPeople { count: people.len() }));
@@ -233,6 +246,19 @@ pub(crate) fn check_groupable(people: &[Person]) -> Result<()> {
     if people.len() > MAX_PEOPLE {
         let problem = ObservationProblem::TooManyPeople { count: people.len(), max: MAX_PEOPLE };
         return Err(JoinError::observation("people", problem));
+    }
+    check_spacing(people)
+}
+
+/// Checks that some pair stands within [`MAX_NEIGHBOUR_SPACING`] of each other, so that
+/// positions in centimetres are named as such (call it on everyone, before the range cut
+/// hides the slip).
+///
+/// # Errors
+/// [`ObservationProblem::Spacing`] on `people`.
+pub(crate) fn check_spacing(people: &[Person]) -> Result<()> {
+    if people.len() < 2 {
+        return Ok(());
     }
     // A grid of cells as wide as the limit: a pair within it shares or neighbours a cell,
     // so the check is linear in the number of people.

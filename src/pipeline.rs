@@ -25,13 +25,13 @@ use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
-use groupjoin_scene::RankedHypothesis;
+use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
 use groupjoin_text::{EmbeddingCache, TextEncoder, TextEncoding};
 use rand::SeedableRng;
 
 use crate::answer::{JoinGoal, JoinOptions, StageTimes};
 use crate::error::{JoinError, ObservationProblem, Result};
-use crate::observation::{Observation, check_groupable};
+use crate::observation::{Observation, check_groupable, check_spacing, in_range};
 
 /// Instructions whose encodings are kept.
 const INSTRUCTION_CACHE: usize = 8;
@@ -141,23 +141,29 @@ impl Pipeline {
         let start = Instant::now();
         let mut timing = StageTimes::default();
         let t = Instant::now();
-        let people = placed_by_id(observation)?;
+        let everyone = placed_by_id(observation)?;
         check_instruction(text)?;
+        check_spacing(&everyone)?;
+        let people = in_range(everyone, &observation.robot);
         check_groupable(&people)?;
         timing.project = ms(t);
         let t = Instant::now();
         // The single-linkage merges too: they hold the exact group in most of the scenes
         // where no spectral cut isolates it (absent 15.8 % -> 1.3 % of held-out grounding
-        // scenes, `groupjoin eval grounding`).
-        let candidates = groupjoin_partition::spectral_and_linkage(&self.hypotheses, &people)?;
+        // scenes, `groupjoin eval grounding`); and the queue chains, for curved, L-shaped
+        // and unevenly spaced queues.
+        let candidates = groupjoin_partition::pipeline_candidates(&self.hypotheses, &people)?;
         timing.hypotheses = ms(t);
         let gate = self.models();
         let t = Instant::now();
         let (instruction, landmarks) = self.encode(observation, text)?;
         timing.text = ms(t);
         let t = Instant::now();
+        // Unless the instruction is relative to the robot, the ranker sees it turned to the
+        // scene's middle, so where the robot happens to face does not change the group; a
+        // count the instruction states weighs on the candidates' sizes.
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
-        let ranking = self.ranker.rank(&scene, &instruction, &candidates)?;
+        let ranking = self.ranker.rank_instruction(&scene, text, &instruction, &candidates)?;
         // The ranker's own pick first (its topology head speaks for it), then the rest.
         let mut order = ranking.order();
         order.retain(|&i| i != ranking.best);
@@ -166,6 +172,9 @@ impl Pipeline {
             .iter()
             .map(|&i| RankedHypothesis { members: candidates[i].clone(), score: f64::from(ranking.scores[i]) })
             .collect();
+        let confidence = self.ranker.confidence();
+        let status = if confidence.fits(&ranking.scores) { GroundingStatus::Ok } else { GroundingStatus::NoGroupFits };
+        let grounding = Grounding { probability: confidence.probability(&ranking.scores), status };
         timing.ranking = ms(t);
         drop(gate);
         let grounded = ms(start);
@@ -178,6 +187,12 @@ impl Pipeline {
             if i == ranking.best {
                 goal.topology = Some(ranking.topology);
                 goal.topology_probs = Some(ranking.topology_probs);
+                goal.grounding = Some(grounding);
+                if grounding.status == GroundingStatus::NoGroupFits {
+                    goal.group.clear();
+                    goal.modes.clear();
+                    goal.samples.clear();
+                }
             }
             goal.hypotheses = hypotheses.clone();
             goal.timing.total = grounded + ms(t);
@@ -306,6 +321,7 @@ impl Pipeline {
             modes,
             samples,
             timing,
+            grounding: None,
         })
     }
 }

@@ -161,23 +161,28 @@ fn result_poses_are_lowest_energy_first() {
 
 #[test]
 fn a_crowd_beyond_the_bound_is_refused_by_name_not_aborted() {
-    // 3,000 people on a 0.9 m grid: the ranker alone would need hundreds of GB.
-    let people: Vec<Person> = (0..3000)
-        .map(|i| Person::new(i, Point2::new(f64::from(i % 60) * 0.9, f64::from(i / 60) * 0.9), None))
-        .collect();
-    let err = pipeline().join_goal(&Observation::top_down(Pose2::identity(), people), "Join the queue.").unwrap_err();
+    // 3,000 people on a 0.5 m grid around the robot: thousands within range.
+    let grid = |step: f64| -> Vec<Person> {
+        (0..3000)
+            .map(|i| Person::new(i, Point2::new(f64::from(i % 55) - 27.0, f64::from(i / 55) - 27.0) * step, Some(0.0)))
+            .collect()
+    };
+    let err =
+        pipeline().join_goal(&Observation::top_down(Pose2::identity(), grid(0.5)), "Join the queue.").unwrap_err();
     assert!(
         matches!(
             &err,
             JoinError::Observation {
-                problem: ObservationProblem::TooManyPeople { count: 3000, max: groupjoin::MAX_PEOPLE },
+                problem: ObservationProblem::TooManyPeople { max: groupjoin::MAX_PEOPLE, .. },
                 ..
             }
         ),
         "{err}"
     );
-    let at_bound: Vec<Person> = (0..groupjoin::MAX_PEOPLE as u32)
-        .map(|i| Person::new(i, Point2::new(f64::from(i % 16) * 2.0, f64::from(i / 16) * 2.0), None))
-        .collect();
-    assert!(pipeline().join_goal(&Observation::top_down(Pose2::identity(), at_bound), "Join the queue.").is_ok());
+    // The same 3,000 spread over 110 m: the few hundred within range are answered.
+    let spread = Observation::top_down(Pose2::identity(), grid(2.0));
+    let goal = pipeline().join_goal(&spread, "Join the queue.").unwrap();
+    assert!(goal.found());
+    let people = grid(2.0);
+    assert!(goal.group.iter().all(|&m| people[m as usize].position.coords.norm() <= groupjoin::GROUNDING_RANGE));
 }

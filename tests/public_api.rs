@@ -141,3 +141,72 @@ fn an_answer_serialises_whole_and_draws_itself() {
     let image = image::open(&png).unwrap();
     assert!(image.width().max(image.height()) >= 800);
 }
+
+#[test]
+fn where_the_robot_faces_does_not_change_the_group_unless_the_instruction_says_so() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    let v = venue();
+    for text in [
+        "Join the queue at the coffee stall.",
+        "Join the people chatting by the fountain.",
+        "Join the audience watching the stage.",
+    ] {
+        let groups: Vec<Vec<PersonId>> = (0..8)
+            .map(|k| {
+                let mut obs = v.observation.clone();
+                obs.robot.yaw = -std::f64::consts::PI + f64::from(k) * std::f64::consts::FRAC_PI_4;
+                pipeline.join_goal(&obs, text).unwrap().group
+            })
+            .collect();
+        assert!(groups.windows(2).all(|w| w[0] == w[1]), "{text}: {groups:?}");
+    }
+}
+
+#[test]
+fn a_count_in_the_instruction_picks_the_group_of_that_size() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    // A pair and a trio chatting, side by side, with no landmark to tell them apart.
+    let circle = |first: u32, n: u32, cx: f64| -> Vec<Person> {
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * f64::from(i) / f64::from(n);
+                Person::new(
+                    first + i,
+                    Point2::new(cx + 0.7 * a.cos(), 4.0 + 0.7 * a.sin()),
+                    Some(a + std::f64::consts::PI),
+                )
+            })
+            .collect()
+    };
+    let mut people = circle(0, 2, -2.5);
+    people.extend(circle(10, 3, 2.5));
+    let obs = Observation::top_down(Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), people);
+    let two = pipeline.join_goal(&obs, "Join the two people chatting.").unwrap();
+    assert_eq!(two.group, vec![0, 1]);
+    let three = pipeline.join_goal(&obs, "Join the three people chatting.").unwrap();
+    assert_eq!(three.group, vec![10, 11, 12]);
+    let grounding = three.grounding.expect("a ranked answer says how sure it is");
+    assert!((0.0..=1.0).contains(&grounding.probability));
+}
+
+#[test]
+fn asking_for_a_group_that_is_not_there_says_so() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    // Only the queue at the coffee stall, and a request for a conversation by a fountain.
+    let v = venue();
+    let obs = Observation::top_down(v.observation.robot, v.queue.clone())
+        .with_landmark("coffee stall", square(5.0, 0.0, 0.4));
+    let goal = pipeline.join_goal(&obs, "Join the people chatting by the fountain.").unwrap();
+    let grounding = goal.grounding.unwrap();
+    assert_eq!(
+        grounding.status,
+        groupjoin::scene::GroundingStatus::NoGroupFits,
+        "{grounding:?}, {:?}",
+        goal.hypotheses[0]
+    );
+    assert!(goal.group.is_empty() && goal.modes.is_empty() && !goal.found());
+    assert_eq!(goal.to_result("absent").poses.len(), 0);
+    let asked = pipeline.join_goal(&obs, "Join the queue at the coffee stall.").unwrap();
+    assert_eq!(asked.grounding.unwrap().status, groupjoin::scene::GroundingStatus::Ok);
+    assert!(asked.grounding.unwrap().probability > 0.5);
+}

@@ -32,6 +32,20 @@ pub(crate) enum EvalCommand {
         /// Number of test scenes.
         #[arg(long, default_value_t = 2000)]
         count: usize,
+        /// Turn the robot where it stands before ranking, in every scene whose
+        /// instruction is not relative to the robot (left / right cues keep their view):
+        /// none (as simulated: looking at the middle of all groups), front (facing the
+        /// target), side (the target 90 degrees to the left) or behind (facing away).
+        #[arg(long, default_value = "none")]
+        robot_turn: String,
+        /// Keep only the scenes whose target is the only group of its size, and name it
+        /// by its size alone ("Join the line of six."): the count prior at work.
+        #[arg(long)]
+        count_instructions: bool,
+        /// Targets are queues of the held-out shape families (zig-zag and snaking, 2 to 14
+        /// people, 0.4 to 1.6 m apart, phones): never used for training or selection.
+        #[arg(long)]
+        shifted_queues: bool,
         #[command(flatten)]
         weights: WeightDirs,
     },
@@ -111,8 +125,10 @@ pub(crate) enum EvalCommand {
 
 pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
     match command {
-        EvalCommand::Grounding { seed, count, weights } => {
-            crate::grounding::eval_grounding(seed, count, &weights.ranker(), &weights.text())
+        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, shifted_queues, weights } => {
+            let turn = crate::grounding::robot_turn(&robot_turn)?;
+            let variant = (count_instructions, shifted_queues);
+            crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
         EvalCommand::Poses { scenes, results, method, samples, seed, weights } => {
             eval_poses(&scenes, results.as_deref(), &method, samples, seed, &weights)

@@ -12,9 +12,11 @@ use groupjoin::geometry::Person;
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
+use groupjoin::sim::{QueueFamily, SimParams};
+use groupjoin::social::Topology;
 use groupjoin::text::TextEncoder;
 use groupjoin_data::negatives::f1;
-use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes};
+use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes_with};
 
 fn cue_name(cue: Cue) -> &'static str {
     match cue {
@@ -39,6 +41,7 @@ fn row(name: &str, t: &GroundingTally) -> String {
 #[derive(Default)]
 struct Tallies {
     model: GroundingTally,
+    no_prior: GroundingTally,
     near: GroundingTally,
     big: GroundingTally,
     spectral_only: GroundingTally,
@@ -48,6 +51,9 @@ struct Tallies {
     free_by_cue: HashMap<&'static str, GroundingTally>,
     ceiling: f64,
     spectral_ceiling: f64,
+    absent_without_chains: usize,
+    candidates: usize,
+    people: usize,
     rank_ms: f64,
 }
 
@@ -77,7 +83,7 @@ impl Tallies {
         s: &Simulated,
         spectral: &Prepared,
         text: &TextFeatures,
-        free: (&'static str, &TextFeatures),
+        free: (&'static str, &str, &TextFeatures),
     ) -> anyhow::Result<()> {
         let truth = s.scene.truth.as_ref().expect("simulated scenes have truth");
         let prep = spectral.linked()?;
@@ -86,11 +92,22 @@ impl Tallies {
         self.spectral_only.add(&sc[sr.best], &truth.group, sc, Some((sr.topology, truth.topology)));
         let best_f1 = |c: &[Vec<u32>]| c.iter().map(|h| f64::from(f1(h, &truth.group))).fold(0.0, f64::max);
         self.ceiling += best_f1(&prep.candidates);
+        let linkage = groupjoin::partition::with_single_linkage(sc.clone(), &prep.people);
+        self.absent_without_chains += usize::from(best_f1(&linkage) < 1.0);
         self.spectral_ceiling += best_f1(sc);
         let t0 = std::time::Instant::now();
-        let ranking = prep.rank(ranker.model(), text)?;
+        let ranking = prep.rank_instruction(ranker.model(), &s.scene.instruction, text)?;
         self.rank_ms += t0.elapsed().as_secs_f64() * 1e3;
+        let plain = prep.rank(ranker.model(), text)?;
+        self.no_prior.add(
+            &prep.candidates[plain.best],
+            &truth.group,
+            &prep.candidates,
+            Some((plain.topology, truth.topology)),
+        );
         let (c, picked) = (&prep.candidates, &prep.candidates[ranking.best]);
+        self.candidates += c.len();
+        self.people += prep.people.len();
         let topo = Some((ranking.topology, truth.topology));
         self.model.add(picked, &truth.group, c, topo);
         self.templated.add(picked, &truth.group, c, topo);
@@ -104,7 +121,7 @@ impl Tallies {
         self.near.add(&pick(n), &truth.group, c, n.and_then(topo_of));
         let b = largest(c);
         self.big.add(&pick(b), &truth.group, c, b.and_then(topo_of));
-        let fr = prep.rank(ranker.model(), free.1)?;
+        let fr = prep.rank_instruction(ranker.model(), free.1, free.2)?;
         let ftopo = Some((fr.topology, truth.topology));
         self.free.add(&c[fr.best], &truth.group, c, ftopo);
         self.free_by_cue.entry(free.0).or_default().add(&c[fr.best], &truth.group, c, ftopo);
@@ -115,10 +132,11 @@ impl Tallies {
         let header = "| method | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|";
         let n = count.max(1) as f64;
         println!(
-            "Grounding on {count} held-out simulated scenes (seed {seed}), the pipeline's candidates (spectral + single-linkage):\n"
+            "Grounding on {count} held-out simulated scenes (seed {seed}), the pipeline's candidates (spectral + single-linkage + queue chains):\n"
         );
         println!("{header}");
         println!("{}", row("GeoEncoder ranker", &self.model));
+        println!("{}", row("GeoEncoder ranker without the count prior", &self.no_prior));
         println!("{}", row("nearest group matching the topology word", &self.near));
         println!("{}", row("largest hypothesis", &self.big));
         println!("| paper (SigLIP2 + GeoEncoder, real images) | - | - | - | 0.8125 | - | - |");
@@ -129,6 +147,12 @@ impl Tallies {
             self.model.absent,
             self.model.scenes,
             100.0 * self.spectral_only.absent_rate(),
+        );
+        println!(
+            "without the queue chains (spectral + single-linkage): {:.1} %; candidates per scene {:.1} (people {:.1})",
+            100.0 * self.absent_without_chains as f64 / n,
+            self.candidates as f64 / n,
+            self.people as f64 / n,
         );
         println!(
             "best candidate F1 (a perfect ranker): {:.3}, spectral alone {:.3}; ranking {:.2} ms per scene mean",
@@ -156,12 +180,119 @@ fn print_by_cue(by_cue: &HashMap<&'static str, GroundingTally>, prefix: &str) {
     }
 }
 
-pub(crate) fn eval_grounding(seed: u64, count: usize, ranker_dir: &Path, text: &Path) -> anyhow::Result<ExitCode> {
+/// The turn `--robot-turn` names: radians from facing the target, or `None` to keep the
+/// simulated view.
+pub(crate) fn robot_turn(name: &str) -> anyhow::Result<Option<f64>> {
+    Ok(match name {
+        "none" => None,
+        "front" => Some(0.0),
+        "side" => Some(std::f64::consts::FRAC_PI_2),
+        "behind" => Some(std::f64::consts::PI),
+        other => anyhow::bail!("unknown --robot-turn {other:?}: expected none, front, side or behind"),
+    })
+}
+
+const NUMBER_WORDS: [&str; 21] = [
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+    "twenty",
+];
+
+/// Keeps the scenes whose target is the only group of its size and gives each an
+/// instruction that names the target by its size alone ("Join the line of six.").
+fn count_instructions(sims: Vec<Simulated>) -> Vec<Simulated> {
+    let mut out: Vec<Simulated> = sims
+        .into_iter()
+        .filter(|s| {
+            let n = s.groups[0].members.len();
+            n < NUMBER_WORDS.len() && s.groups[1..].iter().all(|g| g.members.len() != n)
+        })
+        .collect();
+    for (i, s) in out.iter_mut().enumerate() {
+        let n = NUMBER_WORDS[s.groups[0].members.len()];
+        let options: [String; 3] = match s.groups[0].topology {
+            Topology::Queue => [
+                format!("Join the line of {n}."),
+                format!("Join the {n} people in line."),
+                format!("Stand at the end of the {n}-person queue."),
+            ],
+            Topology::Conversation => [
+                format!("Join the {n} people chatting."),
+                format!("Join the group of {n} talking."),
+                format!("Go and join the {n} friends."),
+            ],
+            Topology::Audience => [
+                format!("Join the {n} people watching."),
+                format!("Stand with the crowd of {n}."),
+                format!("Join the {n} spectators."),
+            ],
+        };
+        // The by-cue rows keep the simulated cue: which other cues would also have held.
+        s.scene.instruction = options[i % 3].clone();
+    }
+    out
+}
+
+/// Turns the robot of every scene whose cue is not relative to its heading so that the
+/// target's centroid lies at `turn` from its heading (0: ahead, pi: behind).
+pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
+    for s in sims.iter_mut().filter(|s| !matches!(s.cue, Cue::Left | Cue::Right)) {
+        let members = &s.groups[0].members;
+        let pts: Vec<_> =
+            s.scene.people.iter().filter(|p| members.contains(&p.id)).filter_map(|p| p.position()).collect();
+        let n = pts.len().max(1) as f64;
+        let c = pts.iter().fold(groupjoin::geometry::math::Point2::origin(), |a, p| a + p.coords / n);
+        let r = &mut s.scene.robot;
+        let bearing = (c.y - r.y).atan2(c.x - r.x);
+        r.yaw = groupjoin::geometry::math::normalize_angle(bearing - turn);
+    }
+}
+
+pub(crate) fn eval_grounding(
+    seed: u64,
+    count: usize,
+    turn: Option<f64>,
+    (counts, shifted_queues): (bool, bool),
+    ranker_dir: &Path,
+    text: &Path,
+) -> anyhow::Result<ExitCode> {
     let encoder = TextEncoder::from_dir(text)?;
     let ranker = Ranker::from_dir(ranker_dir)?;
     let cfg = ranker.model().config().clone();
     let labels = Labels::new(&encoder);
-    let sims = grounding_scenes(seed, count, "ground_test_")?;
+    let params = if shifted_queues {
+        SimParams { topologies: vec![Topology::Queue], queue_family: QueueFamily::Shifted, ..SimParams::grounding() }
+    } else {
+        SimParams::grounding()
+    };
+    let mut sims = grounding_scenes_with(&params, seed, count, "ground_test_")?;
+    if counts {
+        sims = count_instructions(sims);
+        println!(
+            "Instructions replaced by count instructions (\"Join the line of six.\"), scenes whose target is the only group of its size.\n"
+        );
+    }
+    if let Some(turn) = turn {
+        turn_robots(&mut sims, turn);
+    }
     let texts = encode_all(&encoder, &sims.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
     let free_texts = free_form_texts(&sims);
     let free_encoded = encode_all(&encoder, &free_texts.iter().map(|(_, t)| t.clone()).collect::<Vec<_>>())?;
@@ -169,7 +300,7 @@ pub(crate) fn eval_grounding(seed: u64, count: usize, ranker_dir: &Path, text: &
     let bar = groupjoin_nn::train::progress_bar(sims.len() as u64, "scenes");
     for (i, s) in sims.iter().enumerate() {
         let spectral = Prepared::new(s, &labels, &cfg)?;
-        tallies.add(&ranker, s, &spectral, &texts[i], (free_texts[i].0, &free_encoded[i]))?;
+        tallies.add(&ranker, s, &spectral, &texts[i], (free_texts[i].0, &free_texts[i].1, &free_encoded[i]))?;
         bar.inc(1);
         bar.set_message(format!(
             "| F1 {:.3}, exact {:.1} %",
@@ -178,6 +309,6 @@ pub(crate) fn eval_grounding(seed: u64, count: usize, ranker_dir: &Path, text: &
         ));
     }
     bar.finish_and_clear();
-    tallies.print(count, seed);
+    tallies.print(sims.len(), seed);
     Ok(ExitCode::SUCCESS)
 }

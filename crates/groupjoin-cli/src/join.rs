@@ -147,6 +147,7 @@ fn baseline_result(b: &Baseline, loaded: &LoadedScene, group: Vec<u32>, samples:
         poses,
         hypotheses: Vec::new(),
         timing_ms: Timing { goal: Some(ms), total: ms, ..Timing::default() },
+        grounding: None,
     })
 }
 

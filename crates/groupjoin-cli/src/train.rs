@@ -27,6 +27,11 @@ pub(crate) enum TrainCommand {
     /// go to --run; a rerun resumes from the newest checkpoint. The final weights are
     /// written to --out.
     Ranker(TrainRankerArgs),
+    /// Fit the ranker's calibration (the probability that the grounded group is exactly
+    /// right, and the "no group fits" threshold) on validation grounding scenes, report it
+    /// on test scenes (as simulated, robot facing away, target removed) and write
+    /// calibration.json beside the ranker's weights.
+    Calibration(crate::calibrate::CalibrationArgs),
     /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
     /// training set) and write its weights.
     Regression {
@@ -140,6 +145,7 @@ pub(crate) fn run(command: TrainCommand) -> anyhow::Result<ExitCode> {
     match command {
         TrainCommand::Goal(args) => train_goal(&args),
         TrainCommand::Ranker(args) => train_ranker(&args),
+        TrainCommand::Calibration(args) => crate::calibrate::calibrate(&args),
         TrainCommand::Regression { data, out, ridge } => {
             train_regression(&data, &weights_or(out.as_deref(), "regression"), ridge)
         }

@@ -9,7 +9,9 @@ use std::collections::HashMap;
 use groupjoin_geometry::Person;
 use groupjoin_ranker::features::scene_features;
 use groupjoin_ranker::train::Sample;
-use groupjoin_ranker::{Config, GeoEncoder, LandmarkInput, Ranking, SceneFeatures, SceneInput, TextFeatures};
+use groupjoin_ranker::{
+    Config, GeoEncoder, LandmarkInput, Ranking, SceneFeatures, SceneInput, TextFeatures, ranking_viewpoint,
+};
 use groupjoin_scene::{Scene, Topology};
 use groupjoin_sim::language;
 use groupjoin_sim::{SimParams, Simulated, detailed_at};
@@ -87,8 +89,15 @@ pub fn encode_all(encoder: &TextEncoder, texts: &[String]) -> Result<Vec<TextFea
 /// # Errors
 /// The simulator's.
 pub fn grounding_scenes(seed: u64, count: usize, prefix: &str) -> Result<Vec<Simulated>> {
-    let params = SimParams::grounding();
-    (0..count).map(|i| Ok(detailed_at(seed, i, prefix, &params)?)).collect()
+    grounding_scenes_with(&SimParams::grounding(), seed, count, prefix)
+}
+
+/// As [`grounding_scenes`], with other simulator settings (a held-out queue family, say).
+///
+/// # Errors
+/// The simulator's.
+pub fn grounding_scenes_with(params: &SimParams, seed: u64, count: usize, prefix: &str) -> Result<Vec<Simulated>> {
+    (0..count).map(|i| Ok(detailed_at(seed, i, prefix, params)?)).collect()
 }
 
 /// The ranker's training scenes: `count` grounding scenes of `seed`, then the first
@@ -164,7 +173,8 @@ pub fn samples(sims: &[Simulated], labels: &Labels<'_>, cfg: &Config, seed: u64)
         let truth = &s.scene.truth.as_ref().expect("simulated scenes have truth").group;
         let people = s.scene.persons()?;
         let landmarks = labels.landmarks(&s.scene)?;
-        let input = SceneInput { robot: s.scene.robot.pose(), people: &people, landmarks: &landmarks };
+        let robot = ranking_viewpoint(s.scene.robot.pose(), &people, &s.scene.instruction);
+        let input = SceneInput { robot, people: &people, landmarks: &landmarks };
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
         let hyps = training_hypotheses(&mut rng, truth, &people)?;
         let f1s: Vec<f32> = hyps.iter().map(|h| f1(h, truth)).collect();
@@ -192,6 +202,10 @@ pub struct Prepared {
     pub candidates: Vec<Vec<u32>>,
     /// The candidates, as token indices.
     pub members: Vec<Vec<usize>>,
+    /// The robot pose the ranker sees, and the landmarks: what a crowd's local scenes
+    /// are built from.
+    robot: groupjoin_geometry::Pose2,
+    landmarks: Vec<LandmarkInput>,
 }
 
 impl Prepared {
@@ -202,25 +216,28 @@ impl Prepared {
     pub fn new(sim: &Simulated, labels: &Labels<'_>, cfg: &Config) -> Result<Self> {
         let people = sim.scene.persons()?;
         let landmarks = labels.landmarks(&sim.scene)?;
-        let input = SceneInput { robot: sim.scene.robot.pose(), people: &people, landmarks: &landmarks };
+        let robot = ranking_viewpoint(sim.scene.robot.pose(), &people, &sim.scene.instruction);
+        let input = SceneInput { robot, people: &people, landmarks: &landmarks };
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
         let candidates = candidates(&people)?;
-        Self::with_candidates(features, people, candidates)
-    }
-
-    fn with_candidates(features: SceneFeatures, people: Vec<Person>, candidates: Vec<Vec<u32>>) -> Result<Self> {
         let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { features, people, candidates, members })
+        Ok(Self { features, people, candidates, members, robot, landmarks })
     }
 
-    /// The same scene with the single-linkage merges added to the candidates, as the
-    /// pipeline ranks them.
+    fn with_candidates(&self, candidates: Vec<Vec<u32>>) -> Result<Self> {
+        let members = candidates.iter().map(|h| self.features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { candidates, members, ..self.clone() })
+    }
+
+    /// The same scene with the single-linkage merges and the queue chains added to the
+    /// candidates, as the pipeline ranks them.
     ///
     /// # Errors
     /// The ranker's, for a candidate outside the scene (never, for these).
     pub fn linked(&self) -> Result<Self> {
         let candidates = groupjoin_partition::with_single_linkage(self.candidates.clone(), &self.people);
-        Self::with_candidates(self.features.clone(), self.people.clone(), candidates)
+        let candidates = groupjoin_partition::with_chains(candidates, &self.people);
+        self.with_candidates(candidates)
     }
 
     /// Ranks the candidates with any model (the shipped one, or one in training), through
@@ -230,5 +247,25 @@ impl Prepared {
     /// The ranker's.
     pub fn rank(&self, model: &GeoEncoder, text: &TextFeatures) -> groupjoin_ranker::Result<Ranking> {
         groupjoin_ranker::rank_features_with(model, &self.features, text, &self.members)
+    }
+
+    /// As [`Prepared::rank`], with the count `instruction` states as a prior on the
+    /// candidates' sizes and a crowd's candidates ranked in their local scenes, as the
+    /// pipeline ranks ([`groupjoin_ranker::Ranker::rank_instruction`]).
+    ///
+    /// # Errors
+    /// As [`Prepared::rank`].
+    pub fn rank_instruction(
+        &self,
+        model: &GeoEncoder,
+        instruction: &str,
+        text: &TextFeatures,
+    ) -> groupjoin_ranker::Result<Ranking> {
+        let prior = groupjoin_ranker::count::count_prior(instruction, self.candidates.iter().map(Vec::len));
+        if self.people.len() > groupjoin_ranker::local::LOCAL_CONTEXT {
+            let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
+            return groupjoin_ranker::local::rank_local(model, &scene, text, &self.candidates, prior.as_deref());
+        }
+        groupjoin_ranker::rank_features_with_prior(model, &self.features, text, &self.members, prior.as_deref())
     }
 }

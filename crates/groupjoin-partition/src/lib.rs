@@ -11,7 +11,9 @@
 //! - [`ValidHypothesisParams::generate`]: people in, [`HypothesisSet`] out;
 //! - [`hypotheses`]: the same with the defaults;
 //! - [`single_linkage`], [`with_single_linkage`], [`spectral_and_linkage`]: the merges of the single-linkage
-//!   dendrogram, which the end-to-end pipeline ranks together with the spectral set.
+//!   dendrogram, which the end-to-end pipeline ranks together with the spectral set;
+//! - [`queue_chains`]: queues found as chains of people each facing the back of the one
+//!   ahead (curved, L-shaped, unevenly spaced); [`pipeline_candidates`] is all three.
 //!
 //! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
 //! coincident people) are documented in [`spectral`].
@@ -38,13 +40,15 @@
 //! each other than their own members are hard to separate, and the instruction does not
 //! steer the proposals; that is the ranker's job.
 
+pub mod chains;
 mod error;
 pub mod linkage;
 mod params;
 pub mod spectral;
 
+pub use chains::{ChainParams, queue_chains};
 pub use error::{PartitionError, Result};
-pub use linkage::{single_linkage, spectral_and_linkage, with_single_linkage};
+pub use linkage::{pipeline_candidates, single_linkage, spectral_and_linkage, with_chains, with_single_linkage};
 pub use params::{Affinity, HypothesisParams, ValidHypothesisParams};
 pub use spectral::{Hypothesis, HypothesisSet};
 

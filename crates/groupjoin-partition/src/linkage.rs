@@ -75,8 +75,37 @@ pub fn with_single_linkage(mut spectral: Vec<Vec<PersonId>>, people: &[Person]) 
     spectral
 }
 
-/// The spectral hypotheses of `params` followed by the new single-linkage merges: the
-/// candidates the end-to-end pipeline ranks.
+/// `candidates` followed by every [`crate::queue_chains`] chain of `people` (default
+/// [`crate::ChainParams`]) not already among them, compared as sets.
+pub fn with_chains(mut candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
+    let mut have: Vec<Vec<PersonId>> = candidates
+        .iter()
+        .map(|h| {
+            let mut x = h.clone();
+            x.sort_unstable();
+            x
+        })
+        .collect();
+    for chain in crate::queue_chains(people, &crate::ChainParams::default()) {
+        if !have.contains(&chain) {
+            have.push(chain.clone());
+            candidates.push(chain);
+        }
+    }
+    candidates
+}
+
+/// The candidates the end-to-end pipeline ranks: the spectral hypotheses of `params`,
+/// then the new single-linkage merges, then the new queue chains.
+///
+/// # Errors
+/// As [`ValidHypothesisParams::generate`].
+pub fn pipeline_candidates(params: &ValidHypothesisParams, people: &[Person]) -> Result<Vec<Vec<PersonId>>> {
+    Ok(with_chains(spectral_and_linkage(params, people)?, people))
+}
+
+/// The spectral hypotheses of `params` followed by the new single-linkage merges (the
+/// pipeline adds the queue chains: [`pipeline_candidates`]).
 ///
 /// # Errors
 /// As [`ValidHypothesisParams::generate`].

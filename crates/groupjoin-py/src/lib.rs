@@ -304,6 +304,20 @@ impl PyJoinGoal {
         self.goal.topology.map(|t| t.as_str())
     }
 
+    /// How sure the grounding is: `(probability, status)`, the calibrated probability
+    /// that `group` is exactly the group asked for and `"ok"` or `"no_group_fits"` (then
+    /// `group` and `poses` are empty).
+    #[getter]
+    fn grounding(&self) -> Option<(f64, &'static str)> {
+        self.goal.grounding.map(|g| {
+            let status = match g.status {
+                groupjoin::scene::GroundingStatus::Ok => "ok",
+                groupjoin::scene::GroundingStatus::NoGroupFits => "no_group_fits",
+            };
+            (g.probability, status)
+        })
+    }
+
     /// Every ranked candidate as `(members, score)`, best first.
     #[getter]
     fn hypotheses(&self) -> Vec<(Vec<u32>, f64)> {

@@ -86,6 +86,9 @@ def test_numpy_in_and_out(pipeline):
     assert goal.topology_probs.shape == (3,)
     record = goal.to_dict()
     assert record["schema"] == "groupjoin.result/1" and record["group"] == goal.group
+    probability, status = goal.grounding
+    assert 0.0 <= probability <= 1.0 and status == "ok"
+    assert record["grounding"] == {"probability": probability, "status": "ok"}
     # Unknown facings (NaN) and positions only (N, 2) are accepted.
     unknown = queue.copy()
     unknown[1, 2] = np.nan

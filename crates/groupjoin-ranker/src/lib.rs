@@ -7,12 +7,21 @@
 //! `groupjoin-text` (token states) and `groupjoin-nn`; training data is built by
 //! `groupjoin-data`.
 //!
+//! - [`confidence`]: the calibrated probability of the best candidate and the "no group
+//!   fits" verdict (`calibration.json`);
+//! - [`count`]: counts stated in the instruction ("the two people", "the line of six")
+//!   as a per-hypothesis score offset;
 //! - [`features`]: robot-frame person and landmark tokens ([`SceneInput`] ->
 //!   [`SceneFeatures`]) and the instruction's token states ([`TextFeatures`]);
+//! - [`local`]: crowds beyond [`local::LOCAL_CONTEXT`] people, each hypothesis ranked
+//!   among the people around it, in bounded time and memory;
 //! - [`model`]: the network ([`Config`], [`GeoEncoder`]) and the dynamic-margin ranking
 //!   loss;
 //! - [`Ranker`]: the shipped weights loaded once, [`Ranker::rank`] per query;
-//! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log).
+//! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log);
+//! - [`viewpoint`]: the robot pose the ranker sees, turned to the scene's middle unless
+//!   the instruction is relative to the robot, so that grounding does not depend on
+//!   where the robot happens to face.
 //!
 //! This release ranks top-down scenes (people, facing, landmarks, instruction); the image
 //! embedding that FiLM modulates is an input of [`model::SceneBatch`], so that an image
@@ -35,9 +44,13 @@
 pub use candle_core;
 pub use candle_nn;
 
+pub mod confidence;
+pub mod count;
 pub mod features;
+pub mod local;
 pub mod model;
 pub mod train;
+pub mod viewpoint;
 
 use std::path::Path;
 
@@ -48,6 +61,7 @@ use groupjoin_text::TextEncoding;
 
 pub use features::{LandmarkInput, SceneFeatures, SceneInput, TextFeatures};
 pub use model::{Config, GeoEncoder};
+pub use viewpoint::{is_egocentric, ranking_viewpoint};
 
 /// Everything that can go wrong loading, running or training the ranker.
 #[derive(Debug, thiserror::Error)]
@@ -119,6 +133,15 @@ pub enum RankerError {
     /// The network produced a non-finite score: the inputs overflowed it.
     #[error("the model produced a non-finite score")]
     NonFiniteScore,
+    /// The calibration file could not be read or written.
+    #[error("{}: {source}", file.display())]
+    Calibration {
+        /// The file.
+        file: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// The caller's per-epoch validation failed.
     #[error("validation: {source}")]
     Validation {
@@ -134,7 +157,8 @@ pub type Result<T, E = RankerError> = std::result::Result<T, E>;
 /// The ranking of one scene's hypotheses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ranking {
-    /// One score per hypothesis, in `[-1, 1]`, higher is better.
+    /// One score per hypothesis, higher is better: the model's, in `[-1, 1]`, plus any
+    /// prior passed to [`rank_features_with_prior`].
     pub scores: Vec<f32>,
     /// Index of the best hypothesis.
     pub best: usize,
@@ -157,22 +181,36 @@ impl Ranking {
 #[derive(Debug)]
 pub struct Ranker {
     model: GeoEncoder,
+    confidence: confidence::Confidence,
 }
 
 impl Ranker {
-    /// Loads `config.json` and `model.safetensors` from `dir`, on the CPU.
+    /// Loads `config.json` and `model.safetensors` from `dir`, on the CPU, and
+    /// `calibration.json` when it is there.
     ///
     /// # Errors
     /// [`RankerError::Model`] naming the file that is missing or malformed,
     /// [`RankerError::Candle`] for a weight of the wrong shape.
     pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
         let (cfg, vb) = groupjoin_nn::dir::load::<Config>(dir.as_ref())?;
-        Ok(Self { model: GeoEncoder::new(&cfg, vb)? })
+        let confidence = confidence::Confidence::load(dir.as_ref())?;
+        Ok(Self { model: GeoEncoder::new(&cfg, vb)?, confidence })
     }
 
-    /// Wraps a model (a freshly trained one, say).
+    /// Wraps a model (a freshly trained one, say), uncalibrated.
     pub fn from_model(model: GeoEncoder) -> Self {
-        Self { model }
+        Self { model, confidence: confidence::Confidence::default() }
+    }
+
+    /// The calibration of its scores (`calibration.json`; uncalibrated without one).
+    pub fn confidence(&self) -> &confidence::Confidence {
+        &self.confidence
+    }
+
+    /// Replaces the calibration.
+    pub fn with_confidence(mut self, confidence: confidence::Confidence) -> Self {
+        self.confidence = confidence;
+        self
     }
 
     /// The network.
@@ -191,6 +229,34 @@ impl Ranker {
         let features = features::scene_features(scene, cfg.scale, cfg.text_dim)?;
         let members = hypotheses.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>>>()?;
         self.rank_features(&features, &TextFeatures::from_encoding(text)?, &members)
+    }
+
+    /// As [`Ranker::rank`], reading the instruction's own words too: the robot is turned
+    /// to the scene's middle unless the instruction is relative to it
+    /// ([`ranking_viewpoint`]), and a count it states is a prior on the hypotheses' sizes
+    /// ([`count::count_prior`]). A crowd beyond [`local::LOCAL_CONTEXT`] people is ranked
+    /// hypothesis by hypothesis among the people around each ([`local::rank_local`]).
+    /// This is what the facade's `join_goal` ranks with.
+    ///
+    /// # Errors
+    /// As [`Ranker::rank`].
+    pub fn rank_instruction(
+        &self,
+        scene: &SceneInput<'_>,
+        instruction: &str,
+        text: &TextEncoding,
+        hypotheses: &[Vec<PersonId>],
+    ) -> Result<Ranking> {
+        let cfg = self.model.config();
+        let scene = SceneInput { robot: ranking_viewpoint(scene.robot, scene.people, instruction), ..*scene };
+        let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len));
+        let text = TextFeatures::from_encoding(text)?;
+        if scene.people.len() > local::LOCAL_CONTEXT {
+            return local::rank_local(&self.model, &scene, &text, hypotheses, prior.as_deref());
+        }
+        let features = features::scene_features(&scene, cfg.scale, cfg.text_dim)?;
+        let members = hypotheses.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>>>()?;
+        rank_features_with_prior(&self.model, &features, &text, &members, prior.as_deref())
     }
 
     /// As [`Ranker::rank`], on precomputed features, hypotheses as token indices.
@@ -217,6 +283,21 @@ pub fn rank_features_with(
     text: &TextFeatures,
     hypotheses: &[Vec<usize>],
 ) -> Result<Ranking> {
+    rank_features_with_prior(model, scene, text, hypotheses, None)
+}
+
+/// As [`rank_features_with`], with `prior[i]` added to hypothesis `i`'s score before the
+/// best is picked (the [`count::count_prior`] of the instruction, say).
+///
+/// # Errors
+/// As [`Ranker::rank`], and [`RankerError::BadHypothesis`] for a prior of the wrong length.
+pub fn rank_features_with_prior(
+    model: &GeoEncoder,
+    scene: &SceneFeatures,
+    text: &TextFeatures,
+    hypotheses: &[Vec<usize>],
+    prior: Option<&[f32]>,
+) -> Result<Ranking> {
     let device = groupjoin_nn::device();
     if hypotheses.is_empty() {
         return Err(RankerError::NoHypotheses);
@@ -235,9 +316,15 @@ pub fn rank_features_with(
     let stats: Vec<f32> = hypotheses.iter().flat_map(|h| features::hypothesis_features(scene, h)).collect();
     let stats = Tensor::from_vec(stats, (r, model::HYPOTHESIS_FEATURES), &device)?;
     let (scores, topology) = model.score(&enc, &rows, &membership, &stats)?;
-    let scores: Vec<f32> = scores.to_vec1()?;
+    let mut scores: Vec<f32> = scores.to_vec1()?;
     if scores.iter().any(|s| !s.is_finite()) {
         return Err(RankerError::NonFiniteScore);
+    }
+    if let Some(prior) = prior {
+        if prior.len() != r {
+            return Err(RankerError::BadHypothesis { index: prior.len().min(r) });
+        }
+        scores.iter_mut().zip(prior).for_each(|(s, p)| *s += p);
     }
     let best = (0..r).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
     let probs = candle_nn::ops::softmax(&topology.get(best)?, 0)?.to_vec1::<f32>()?;

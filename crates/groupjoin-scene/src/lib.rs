@@ -34,7 +34,7 @@ mod truth;
 
 pub use error::{FieldError, Result, SceneError};
 pub use load::{LoadedScene, PlacedPerson, PlacementSource, parse_scene, read_json};
-pub use result::{JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
+pub use result::{Grounding, GroundingStatus, JoinResult, RESULT_SCHEMA, RankedHypothesis, ResultPose, Timing};
 pub use scene::{
     CameraSpec, CircleSpec, LandmarkSpec, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, SCENE_SCHEMA, Scene, Topology,
     Truth, Waypoint, XY,

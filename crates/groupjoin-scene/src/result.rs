@@ -74,6 +74,29 @@ pub struct JoinResult {
     /// Stage timings.
     #[serde(default)]
     pub timing_ms: Timing,
+    /// How sure the grounding is; absent with `--oracle-group` and for the baselines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grounding: Option<Grounding>,
+}
+
+/// The grounding's verdict: the calibrated probability that `group` is exactly the
+/// group the instruction names, and whether any candidate fits at all.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Grounding {
+    /// The calibrated probability, in `[0, 1]`.
+    pub probability: f64,
+    /// `ok`, or `no_group_fits` (then `group` and `poses` are empty).
+    pub status: GroundingStatus,
+}
+
+/// Whether a candidate fits the instruction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GroundingStatus {
+    /// The best candidate fits: `group` is the answer.
+    Ok,
+    /// No candidate fits (the asked-for group is not in view).
+    NoGroupFits,
 }
 
 impl JoinResult {

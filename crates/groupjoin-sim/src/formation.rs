@@ -7,7 +7,7 @@
 //! origin facing +x; conversation centre at the origin; audience focal point at the
 //! origin with the viewers on the +x side) and then placed by a random pose.
 
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
 use groupjoin_geometry::Pose2;
 use groupjoin_geometry::math::{Point2, Vector2, heading_of};
@@ -69,6 +69,55 @@ pub fn queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     }
     let yaw_to_ahead = |i: usize| if i == 0 { 0.0 } else { heading_of(&(slots[i - 1] - slots[i])).unwrap_or(0.0) };
     let members_out = (0..members).map(|i| (slots[i], yaw_to_ahead(i))).collect();
+    let joiner = Pose2::new(slots[members].x, slots[members].y, yaw_to_ahead(members));
+    let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
+    let front = rng.random_range(0.5..0.8);
+    let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
+    Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark }
+}
+
+/// A queue of a shape family the default generator never makes, for the shifted split:
+/// zig-zag (the line turns by 45 to 75 degrees every two or three people, alternating)
+/// or snaking (a 180-degree turn after four to six people, as between stanchions), with
+/// spacing anywhere from 0.4 to 1.6 m, and a third of the people looking at their phones
+/// (facing up to 45 degrees off the person ahead).
+pub fn shifted_queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
+    let snake = rng.random_bool(0.5);
+    let every = if snake { rng.random_range(4..=6) } else { rng.random_range(2..=3) };
+    let zig = rng.random_range(0.8..1.3) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    let mut back = PI;
+    let mut slots = vec![Point2::origin()];
+    let mut sign = 1.0;
+    let mut i = 1;
+    while i <= members {
+        if i % every == 0 {
+            if snake {
+                // Two quarter turns half a metre apart make the U of a stanchion lane.
+                back += sign * FRAC_PI_2;
+                let prev = slots[i - 1];
+                slots.push(prev + Vector2::new(back.cos(), back.sin()) * rng.random_range(0.7..1.1));
+                back += sign * FRAC_PI_2;
+                i += 1;
+                if i > members {
+                    break;
+                }
+            } else {
+                back += sign * zig;
+            }
+            sign = -sign;
+        }
+        let s = rng.random_range(0.4..1.6);
+        let prev = slots[i - 1];
+        slots.push(prev + Vector2::new(back.cos(), back.sin()) * s);
+        i += 1;
+    }
+    let yaw_to_ahead = |i: usize| if i == 0 { 0.0 } else { heading_of(&(slots[i - 1] - slots[i])).unwrap_or(0.0) };
+    let members_out = (0..members)
+        .map(|i| {
+            let phone = if rng.random_bool(1.0 / 3.0) { rng.random_range(-FRAC_PI_4..FRAC_PI_4) } else { 0.0 };
+            (slots[i], yaw_to_ahead(i) + phone)
+        })
+        .collect();
     let joiner = Pose2::new(slots[members].x, slots[members].y, yaw_to_ahead(members));
     let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
     let front = rng.random_range(0.5..0.8);

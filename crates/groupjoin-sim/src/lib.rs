@@ -103,6 +103,20 @@ pub struct SimParams {
     pub robot_view: RobotView,
     /// How instructions pick out the target (default: [`Instructions::Landmark`]).
     pub instructions: Instructions,
+    /// The target queue's shape family (default: [`QueueFamily::Standard`]); distractor
+    /// queues are always standard.
+    pub queue_family: QueueFamily,
+}
+
+/// Shape families of the target queue, so that a whole family can be held out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QueueFamily {
+    /// Straight, gently curved or L-shaped, 2 to 8 people, 0.55 to 1.05 m apart
+    /// ([`formation::queue`]): what training sees.
+    Standard,
+    /// Zig-zag or snaking, 2 to 14 people, 0.4 to 1.6 m apart, phones
+    /// ([`formation::shifted_queue`]): never used for training or model selection.
+    Shifted,
 }
 
 /// Where the simulated robot stands.
@@ -140,6 +154,7 @@ impl Default for SimParams {
             max_attempts: 200,
             robot_view: RobotView::Target,
             instructions: Instructions::Landmark,
+            queue_family: QueueFamily::Standard,
         }
     }
 }
@@ -274,7 +289,14 @@ pub fn simulate_detailed<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name:
 fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, name: &str) -> Option<Simulated> {
     let kind = language::pick(rng, language::landmarks(topology));
     let place = Pose2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-PI..PI));
-    let target = random_formation(rng, topology).placed(&place);
+    let target = match (topology, params.queue_family) {
+        (Topology::Queue, QueueFamily::Shifted) => {
+            let n = rng.random_range(2..=14);
+            formation::shifted_queue(rng, n)
+        }
+        _ => random_formation(rng, topology),
+    }
+    .placed(&place);
     let centre = target.centroid();
     let mut draft =
         Draft { groups: vec![(target, kind)], bystanders: Vec::new(), obstacles: Vec::new(), specs: Vec::new() };

@@ -36,6 +36,10 @@ class JoinGoal:
     @property
     def timings(self) -> dict[str, float]:
         """Wall time per stage, milliseconds."""
+    @property
+    def grounding(self) -> Optional[Tuple[float, str]]:
+        """(probability, status): the calibrated probability that group is exactly the
+        group asked for, and "ok" or "no_group_fits" (then group and poses are empty)."""
     def to_dict(self) -> dict[str, Any]:
         """The groupjoin.result/1 record."""
     def save_picture(self, path: Union[str, PathLike[str]]) -> None:

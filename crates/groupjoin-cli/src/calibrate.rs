@@ -1,0 +1,165 @@
+//! `groupjoin train calibration`: fits the ranker's [`Confidence`] (the calibrated
+//! probability of the best candidate, and the "no group fits" threshold) on held-out
+//! validation grounding scenes, reports it on test scenes, with the robot turned away
+//! and with the target removed, and writes `calibration.json`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use groupjoin::ranker::Ranker;
+use groupjoin::ranker::confidence::{Confidence, expected_calibration_error};
+use groupjoin::sim::Simulated;
+use groupjoin::sim::language::Cue;
+use groupjoin::text::TextEncoder;
+use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes};
+
+use crate::weights_or;
+
+/// The options of `groupjoin train calibration`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct CalibrationArgs {
+    /// Seed of the validation scenes it is fitted on (the ranker's validation seed).
+    #[arg(long, default_value_t = 12)]
+    seed: u64,
+    /// Validation scenes.
+    #[arg(long, default_value_t = 2000)]
+    count: usize,
+    /// Seed of the test scenes it is reported on (never used to fit).
+    #[arg(long, default_value_t = 13)]
+    test_seed: u64,
+    /// Test scenes.
+    #[arg(long, default_value_t = 1000)]
+    test_count: usize,
+    /// Share of validation scenes (with their group present) that may be called "no group
+    /// fits": the threshold is this quantile of their best scores.
+    #[arg(long, default_value_t = 0.01)]
+    false_no_fit: f64,
+    /// The ranker [default: WEIGHTS/ranker].
+    #[arg(long)]
+    ranker: Option<PathBuf>,
+    /// The text encoder [default: WEIGHTS/text-encoder].
+    #[arg(long)]
+    text: Option<PathBuf>,
+    /// Where calibration.json goes [default: the ranker's directory].
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// One ranked scene: the scores and whether the best candidate is exactly the truth.
+struct Ranked {
+    scores: Vec<f32>,
+    exact: bool,
+}
+
+/// Ranks every scene as the pipeline does (its candidates, its viewpoint, the count
+/// prior); with `absent`, the target's members are removed first (only scenes whose
+/// instruction names the target by landmark or topology, which no other group has).
+fn rank_all(ranker: &Ranker, encoder: &TextEncoder, sims: &[Simulated], absent: bool) -> anyhow::Result<Vec<Ranked>> {
+    let labels = Labels::new(encoder);
+    let cfg = ranker.model().config().clone();
+    let sims: Vec<Simulated> = if absent {
+        sims.iter()
+            .filter(|s| matches!(s.cue, Cue::Landmark | Cue::Topology))
+            .map(|s| {
+                let mut s = s.clone();
+                let members = s.groups[0].members.clone();
+                s.scene.people.retain(|p| !members.contains(&p.id));
+                s
+            })
+            .filter(|s| s.scene.people.len() >= 2)
+            .collect()
+    } else {
+        sims.to_vec()
+    };
+    let texts = encode_all(encoder, &sims.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
+    let bar =
+        groupjoin_nn::train::progress_bar(sims.len() as u64, if absent { "scenes, target removed" } else { "scenes" });
+    let mut out = Vec::with_capacity(sims.len());
+    for (s, text) in sims.iter().zip(&texts) {
+        bar.inc(1);
+        let prep = Prepared::new(s, &labels, &cfg)?.linked()?;
+        let ranking = prep.rank_instruction(ranker.model(), &s.scene.instruction, text)?;
+        let mut picked = prep.candidates[ranking.best].clone();
+        picked.sort_unstable();
+        let mut truth = s.groups[0].members.clone();
+        truth.sort_unstable();
+        out.push(Ranked { scores: ranking.scores, exact: !absent && picked == truth });
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+fn best(r: &Ranked) -> f64 {
+    r.scores.iter().map(|&s| f64::from(s)).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// ECE, mean probability and accuracy of a set, and how many it calls "no group fits".
+fn report(name: &str, c: &Confidence, set: &[Ranked]) -> String {
+    let probs: Vec<f64> = set.iter().map(|r| c.probability(&r.scores)).collect();
+    let exact: Vec<bool> = set.iter().map(|r| r.exact).collect();
+    let n = set.len().max(1) as f64;
+    let no_fit = set.iter().filter(|r| !c.fits(&r.scores)).count();
+    format!(
+        "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.1} % |",
+        set.len(),
+        expected_calibration_error(&probs, &exact, 10),
+        probs.iter().sum::<f64>() / n,
+        exact.iter().filter(|&&e| e).count() as f64 / n,
+        100.0 * no_fit as f64 / n,
+    )
+}
+
+pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
+    let dir = weights_or(args.ranker.as_deref(), "ranker");
+    let ranker = Ranker::from_dir(&dir)?;
+    let encoder = TextEncoder::from_dir(weights_or(args.text.as_deref(), "text-encoder"))?;
+    let val = grounding_scenes(args.seed, args.count, "ground_val_")?;
+    let fit_set = rank_all(&ranker, &encoder, &val, false)?;
+    let mut c = Confidence::default();
+    let examples: Vec<([f64; 3], bool)> = fit_set.iter().map(|r| (c.features(&r.scores), r.exact)).collect();
+    c.fit(&examples);
+    let mut bests: Vec<f64> = fit_set.iter().map(best).collect();
+    bests.sort_by(f64::total_cmp);
+    let k = ((args.false_no_fit * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
+    c.no_fit_below = bests.get(k).copied().unwrap_or(f64::NEG_INFINITY);
+
+    let test = grounding_scenes(args.test_seed, args.test_count, "ground_test_")?;
+    let mut behind = test.clone();
+    crate::grounding::turn_robots(&mut behind, std::f64::consts::PI);
+    let sets = [
+        ("validation (fitted on)", fit_set),
+        ("test", rank_all(&ranker, &encoder, &test, false)?),
+        ("test, robot facing away", rank_all(&ranker, &encoder, &behind, false)?),
+        ("test, target removed", rank_all(&ranker, &encoder, &test, true)?),
+    ];
+    println!(
+        "Calibration (seed {} x {}; test seed {} x {}): {c:?}\n",
+        args.seed, args.count, args.test_seed, args.test_count
+    );
+    println!("| scenes | count | ECE (10 bins) | mean probability | exact | called no_group_fits |");
+    println!("|---|---|---|---|---|---|");
+    for (name, set) in &sets {
+        println!("{}", report(name, &c, set));
+    }
+    println!(
+        "\nThe threshold's trade-off (validation quantile -> threshold, test called no_group_fits, target removed called so):\n"
+    );
+    println!("| validation quantile | threshold | test | test, target removed |\n|---|---|---|---|");
+    for q in [0.0025, 0.005, 0.01, 0.02, 0.05] {
+        let k = ((q * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
+        let t = Confidence { no_fit_below: bests[k], ..c.clone() };
+        let share =
+            |set: &[Ranked]| 100.0 * set.iter().filter(|r| !t.fits(&r.scores)).count() as f64 / set.len().max(1) as f64;
+        println!(
+            "| {:.2} % | {:+.3} | {:.1} % | {:.1} % |",
+            100.0 * q,
+            t.no_fit_below,
+            share(&sets[1].1),
+            share(&sets[3].1)
+        );
+    }
+    let out = args.out.clone().unwrap_or(dir);
+    c.save(&out)?;
+    println!("\nwrote {}", out.join(groupjoin::ranker::confidence::CALIBRATION_FILE).display());
+    Ok(ExitCode::SUCCESS)
+}

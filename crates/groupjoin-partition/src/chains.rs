@@ -1,0 +1,152 @@
+//! Queue candidates found as chains: each person facing the back of the one ahead. A
+//! long, curved or L-shaped queue with irregular spacing is one chain even where no
+//! spectral cut or single-linkage merge isolates it (it is split in two, or merged with
+//! the people standing beside it). They complement the paper's spectral hypotheses
+//! (section "Hypothesis Generation"); the ranker decides among all of them.
+
+use groupjoin_geometry::math::{angle_between, heading_of};
+use groupjoin_geometry::{Person, PersonId};
+
+/// What makes one person the next in line of another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainParams {
+    /// Closest the person ahead stands, metres (default `0.25`).
+    pub min_gap: f64,
+    /// Farthest the person ahead stands, metres (default `1.9`).
+    pub max_gap: f64,
+    /// Largest angle between someone's facing and the direction to the person ahead,
+    /// radians (default `0.6`, about 35 degrees).
+    pub cone: f64,
+    /// Largest difference between the two facings, radians (default `2.1`, 120 degrees:
+    /// the corner of an L-shaped queue turns 90 degrees; people facing each other, 180
+    /// degrees apart, are a conversation, not a queue).
+    pub turn: f64,
+}
+
+impl Default for ChainParams {
+    fn default() -> Self {
+        Self { min_gap: 0.25, max_gap: 1.9, cone: 0.6, turn: 2.1 }
+    }
+}
+
+/// Every queue chain of `people` (members sorted by id): for each chain from its tail
+/// to its head, the whole chain and every part of it that still ends at the head (a
+/// bystander behind the tail, facing the same way, would otherwise always be counted
+/// in). Chains are at least two people long; people with an unknown facing are never
+/// behind anyone, but may be the head. At most `people.len()` chains are followed, so
+/// the count is below `people.len()` squared / 2 and, for queues of bounded length,
+/// linear in the scene.
+pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId>> {
+    let people = &crate::by_id(people);
+    let ahead = next_in_line(people, params);
+    let mut has_follower = vec![false; people.len()];
+    for j in ahead.iter().flatten() {
+        has_follower[*j] = true;
+    }
+    let mut out: Vec<Vec<PersonId>> = Vec::new();
+    for tail in (0..people.len()).filter(|&i| !has_follower[i] && ahead[i].is_some()) {
+        let mut chain = vec![tail];
+        while let Some(j) = ahead[*chain.last().expect("non-empty")] {
+            if chain.contains(&j) {
+                break;
+            }
+            chain.push(j);
+        }
+        // `chain` runs tail -> head; keep every part that still holds the head.
+        for start in 0..chain.len().saturating_sub(1) {
+            let mut ids: Vec<PersonId> = chain[start..].iter().map(|&k| people[k].id).collect();
+            ids.sort_unstable();
+            if !out.contains(&ids) {
+                out.push(ids);
+            }
+        }
+    }
+    out
+}
+
+/// For each person, the one they stand behind: in their facing cone, within the gaps,
+/// not facing them, nearest first; a person ahead of several keeps the nearest.
+fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
+    let mut ahead: Vec<Option<(usize, f64)>> = vec![None; people.len()];
+    for (i, p) in people.iter().enumerate() {
+        let Some(yaw) = p.yaw else { continue };
+        for (j, q) in people.iter().enumerate() {
+            let d = q.position - p.position;
+            let dist = d.norm();
+            if j == i || dist < params.min_gap || dist > params.max_gap {
+                continue;
+            }
+            let Some(dir) = heading_of(&d) else { continue };
+            let off = angle_between(yaw, dir);
+            if off > params.cone || q.yaw.is_some_and(|qy| angle_between(qy, yaw) > params.turn) {
+                continue;
+            }
+            // Straight ahead counts for more than a nearer person at the cone's edge.
+            let cost = dist * (1.0 + off);
+            if ahead[i].is_none_or(|(_, c)| cost < c) {
+                ahead[i] = Some((j, cost));
+            }
+        }
+    }
+    // One follower per person: the nearest keeps its place in line.
+    let mut best_follower: Vec<Option<(usize, f64)>> = vec![None; people.len()];
+    for (i, a) in ahead.iter().enumerate() {
+        if let Some((j, c)) = a
+            && best_follower[*j].is_none_or(|(_, bc)| *c < bc)
+        {
+            best_follower[*j] = Some((i, *c));
+        }
+    }
+    ahead
+        .iter()
+        .enumerate()
+        .map(|(i, a)| a.and_then(|(j, _)| (best_follower[j].map(|(f, _)| f) == Some(i)).then_some(j)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use groupjoin_geometry::math::Point2;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    fn at(id: u32, x: f64, y: f64, yaw: f64) -> Person {
+        Person::new(id, Point2::new(x, y), Some(yaw))
+    }
+
+    #[test]
+    fn an_l_shaped_queue_with_uneven_gaps_is_one_chain() {
+        // Head at (0, 0) facing +x; the line runs back along -x, then turns down -y.
+        let people = vec![
+            at(4, 0.0, 0.0, 0.0),
+            at(2, -0.6, 0.0, 0.0),
+            at(7, -1.9, 0.0, 0.0),
+            at(1, -2.5, 0.0, 0.0),
+            at(3, -2.5, -0.9, FRAC_PI_2),
+            at(9, -2.5, -2.4, FRAC_PI_2),
+            // A bystander beside the line, facing it: not in the chain.
+            at(5, -1.2, 1.0, -FRAC_PI_2 + 0.2),
+        ];
+        let chains = queue_chains(&people, &ChainParams::default());
+        assert!(chains.contains(&vec![1, 2, 3, 4, 7, 9]), "{chains:?}");
+        assert!(chains.contains(&vec![1, 2, 3, 4, 7]), "the head-anchored parts too");
+        assert!(chains.iter().all(|c| !c.contains(&5)), "{chains:?}");
+    }
+
+    #[test]
+    fn a_conversation_is_no_chain_and_order_does_not_matter() {
+        let circle: Vec<Person> = (0..5)
+            .map(|i| {
+                let a = i as f64 * 2.0 * PI / 5.0;
+                at(i, 0.8 * a.cos(), 0.8 * a.sin(), a + PI)
+            })
+            .collect();
+        assert!(queue_chains(&circle, &ChainParams::default()).is_empty());
+        let queue: Vec<Person> = (0..4).map(|i| at(i, -0.8 * f64::from(i), 0.0, 0.0)).collect();
+        let mut reversed = queue.clone();
+        reversed.reverse();
+        let p = ChainParams::default();
+        assert_eq!(queue_chains(&queue, &p), queue_chains(&reversed, &p));
+        assert_eq!(queue_chains(&queue, &p)[0], vec![0, 1, 2, 3]);
+    }
+}

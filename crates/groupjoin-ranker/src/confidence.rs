@@ -1,0 +1,196 @@
+//! How sure the ranking is: a calibrated probability that the best candidate is exactly
+//! the group the instruction names, and a "no group fits" verdict when the asked-for
+//! group is not in view (the scene-format's `grounding` field). The GeoEncoder's scores
+//! are cosines, not probabilities: a wrong group under a typo can outscore the right
+//! group of a clean request in another scene. So the probability is a logistic
+//! regression (Platt scaling) on three features of one ranking: the best score, its
+//! margin over the runner-up and its softmax share, fitted on held-out validation
+//! scenes. "No group fits" is a threshold on the best raw score: an instruction that no
+//! candidate matches scores low for every candidate.
+//!
+//! Both are our addition to the paper's section "Hypothesis Ranking"; `groupjoin train
+//! calibration` fits them and writes `calibration.json` beside the ranker's weights.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::{RankerError, Result};
+
+/// The calibration file's name in a ranker directory.
+pub const CALIBRATION_FILE: &str = "calibration.json";
+
+/// The fitted calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Confidence {
+    /// Logistic weights on [`Confidence::features`].
+    pub weights: [f64; 3],
+    /// Logistic bias.
+    pub bias: f64,
+    /// Temperature of the softmax share (score units).
+    pub temperature: f64,
+    /// Below this best raw score no candidate fits the instruction.
+    pub no_fit_below: f64,
+    /// Whether the weights were fitted; a file on disk always was.
+    #[serde(default = "fitted")]
+    pub fitted: bool,
+}
+
+fn fitted() -> bool {
+    true
+}
+
+impl Default for Confidence {
+    /// An uncalibrated stand-in (softmax share at temperature 0.1, never "no fit"), for a
+    /// ranker directory without `calibration.json`.
+    fn default() -> Self {
+        Self { weights: [0.0; 3], bias: 0.0, temperature: 0.1, no_fit_below: f64::NEG_INFINITY, fitted: false }
+    }
+}
+
+impl Confidence {
+    /// The features of a ranking's scores: the best score, its margin over the
+    /// runner-up (0 with one candidate) and its softmax share at `temperature`.
+    pub fn features(&self, scores: &[f32]) -> [f64; 3] {
+        let mut sorted: Vec<f64> = scores.iter().map(|&s| f64::from(s)).collect();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        let best = sorted.first().copied().unwrap_or(0.0);
+        let margin = sorted.get(1).map_or(0.0, |s| best - s);
+        let t = self.temperature.max(1e-6);
+        let share = 1.0 / sorted.iter().map(|s| ((s - best) / t).exp()).sum::<f64>().max(1.0);
+        [best, margin, share]
+    }
+
+    /// The calibrated probability that the best-scoring candidate is exactly right (the
+    /// softmax share when not fitted).
+    pub fn probability(&self, scores: &[f32]) -> f64 {
+        let f = self.features(scores);
+        if !self.fitted {
+            return f[2];
+        }
+        sigmoid(self.bias + self.weights.iter().zip(f).map(|(w, x)| w * x).sum::<f64>())
+    }
+
+    /// Whether any candidate fits: the best raw score reaches [`Confidence::no_fit_below`].
+    pub fn fits(&self, scores: &[f32]) -> bool {
+        scores.iter().any(|&s| f64::from(s) >= self.no_fit_below)
+    }
+
+    /// Fits the logistic weights to `examples` (features, whether the best candidate was
+    /// exactly right) by Newton's method on the log-likelihood, with a small ridge.
+    pub fn fit(&mut self, examples: &[([f64; 3], bool)]) {
+        let mut w = [0.0f64; 4]; // bias, weights
+        for _ in 0..50 {
+            let mut grad = [0.0f64; 4];
+            let mut hess = nalgebra::Matrix4::<f64>::identity() * 1e-3;
+            for (f, y) in examples {
+                let x = [1.0, f[0], f[1], f[2]];
+                let p = sigmoid(x.iter().zip(&w).map(|(a, b)| a * b).sum());
+                let r = f64::from(u8::from(*y)) - p;
+                for i in 0..4 {
+                    grad[i] += r * x[i];
+                    for j in 0..4 {
+                        hess[(i, j)] += p * (1.0 - p) * x[i] * x[j];
+                    }
+                }
+            }
+            let Some(inv) = hess.try_inverse() else { break };
+            let step = inv * nalgebra::Vector4::from(grad);
+            for i in 0..4 {
+                w[i] += step[i];
+            }
+            if step.norm() < 1e-9 {
+                break;
+            }
+        }
+        self.bias = w[0];
+        self.weights = [w[1], w[2], w[3]];
+        self.fitted = true;
+    }
+
+    /// Reads `calibration.json` from a ranker directory; the default when it is absent.
+    ///
+    /// # Errors
+    /// [`RankerError::Calibration`] naming the file when it exists but cannot be read.
+    pub fn load(dir: &Path) -> Result<Self> {
+        let file = dir.join(CALIBRATION_FILE);
+        if !file.exists() {
+            return Ok(Self::default());
+        }
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| RankerError::Calibration { file: file.clone(), source: Box::new(e) })?;
+        let c: Self = serde_json::from_str(&text)
+            .map_err(|e| RankerError::Calibration { file: file.clone(), source: Box::new(e) })?;
+        if !(c.weights.iter().all(|w| w.is_finite()) && c.bias.is_finite() && c.temperature > 0.0) {
+            return Err(RankerError::Calibration {
+                file,
+                source: "weights, bias and temperature must be finite, the temperature positive".into(),
+            });
+        }
+        Ok(c)
+    }
+
+    /// Writes `calibration.json` into `dir`.
+    ///
+    /// # Errors
+    /// [`RankerError::Calibration`] naming the file.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let file = dir.join(CALIBRATION_FILE);
+        let text = serde_json::to_string_pretty(self).expect("plain numbers serialise");
+        std::fs::write(&file, text + "\n").map_err(|e| RankerError::Calibration { file, source: Box::new(e) })
+    }
+}
+
+fn sigmoid(z: f64) -> f64 {
+    1.0 / (1.0 + (-z).exp())
+}
+
+/// The expected calibration error of `probabilities` against `outcomes` over `bins`
+/// equal-width bins: the mean |accuracy - confidence|, weighted by the bins' shares.
+pub fn expected_calibration_error(probabilities: &[f64], outcomes: &[bool], bins: usize) -> f64 {
+    let bins = bins.max(1);
+    let mut sum = vec![(0.0, 0.0); bins];
+    for (&p, &y) in probabilities.iter().zip(outcomes) {
+        let b = ((p * bins as f64) as usize).min(bins - 1);
+        sum[b].0 += p;
+        sum[b].1 += f64::from(u8::from(y));
+    }
+    let n = probabilities.len().max(1) as f64;
+    sum.iter().map(|(p, y)| (p - y).abs() / n).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fit_recovers_a_monotone_calibration() {
+        // Outcomes right exactly when the best score exceeds 0.3.
+        let examples: Vec<([f64; 3], bool)> = (0..200)
+            .map(|i| {
+                let s = f64::from(i) / 200.0;
+                ([s, 0.1, 0.5], (i * 7919) % 200 < (s * 200.0) as i32)
+            })
+            .collect();
+        let mut c = Confidence::default();
+        c.fit(&examples);
+        assert!(c.weights[0] > 1.0, "{c:?}");
+        let lo = c.probability(&[0.05, 0.0]);
+        let hi = c.probability(&[0.95, 0.9]);
+        assert!(lo < 0.3 && hi > 0.7, "{lo} {hi}");
+        let probs: Vec<f64> = examples
+            .iter()
+            .map(|(f, _)| sigmoid(c.bias + c.weights.iter().zip(f).map(|(w, x)| w * x).sum::<f64>()))
+            .collect();
+        let outcomes: Vec<bool> = examples.iter().map(|e| e.1).collect();
+        assert!(expected_calibration_error(&probs, &outcomes, 10) < 0.1);
+    }
+
+    #[test]
+    fn the_default_is_the_softmax_share_and_always_fits() {
+        let c = Confidence::default();
+        let p = c.probability(&[0.5, 0.4, -0.2]);
+        assert!(p > 0.5 && p < 1.0);
+        assert!(c.fits(&[-0.9]));
+    }
+}
