@@ -309,7 +309,8 @@ impl<'p> JoinSession<'p> {
     }
 
     /// Runs the pipeline on an observation taken at time `t` (s) and applies the online
-    /// rule. Returns the goal switch it caused, if any. The people are tracked too.
+    /// rule. Returns the goal switch it caused, if any. The people are tracked too. A
+    /// frame in which no group fits the instruction (no modes) keeps the current goal.
     ///
     /// # Errors
     /// The pipeline's errors; the session keeps its goal and membership.

@@ -15,7 +15,8 @@ pub struct ChainParams {
     /// Farthest the person ahead stands, metres (default `1.9`).
     pub max_gap: f64,
     /// Largest angle between someone's facing and the direction to the person ahead,
-    /// radians (default `0.6`, about 35 degrees).
+    /// radians (default `0.85`, about 49 degrees: people looking at their phones face up
+    /// to 45 degrees off the person ahead).
     pub cone: f64,
     /// Largest difference between the two facings, radians (default `2.1`, 120 degrees:
     /// the corner of an L-shaped queue turns 90 degrees; people facing each other, 180
@@ -25,7 +26,7 @@ pub struct ChainParams {
 
 impl Default for ChainParams {
     fn default() -> Self {
-        Self { min_gap: 0.25, max_gap: 1.9, cone: 0.6, turn: 2.1 }
+        Self { min_gap: 0.25, max_gap: 1.9, cone: 0.85, turn: 2.1 }
     }
 }
 

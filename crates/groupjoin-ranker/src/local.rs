@@ -1,11 +1,13 @@
 //! Ranking in crowds. The GeoEncoder attends person to person for every hypothesis
 //! (the paper's section "Hypothesis Ranking"), so a whole-scene pass costs candidates x
 //! people^2: 208 people took 10.6 s and 3.9 GB. A group is decided by the people around
-//! it, so beyond [`LOCAL_CONTEXT`] people each hypothesis is ranked in its own local
-//! scene: its members and the people nearest to them, up to [`LOCAL_CONTEXT`] in all,
-//! with every landmark and the same robot. The cost per hypothesis is then bounded, and
-//! hypotheses are scored [`CHUNK`] at a time, so memory is bounded too. Scenes up to
-//! [`LOCAL_CONTEXT`] people are ranked whole, exactly as before.
+//! it, so beyond [`LOCAL_CONTEXT`] people each hypothesis of up to [`MAX_CROWD_GROUP`]
+//! members is ranked in its own local scene: its members and the people nearest to
+//! them, up to [`LOCAL_CONTEXT`] in all, with every landmark and the same robot. The
+//! scene pass runs once for the whole crowd (it never attends token to token, so the
+//! local scenes are cut from it, [`crate::model::Encoded::local`]); the hypothesis pass
+//! runs on [`CHUNK`] local scenes at a time, so time and memory grow linearly with the
+//! candidates. Scenes up to [`LOCAL_CONTEXT`] people are ranked whole, exactly as before.
 
 use candle_core::{DType, Tensor};
 use groupjoin_geometry::{Person, PersonId};
@@ -16,15 +18,28 @@ use crate::model::{GeoEncoder, HYPOTHESIS_FEATURES};
 use crate::{RankerError, Ranking, Result};
 
 /// The most people a hypothesis is ranked among (members first); a scene this size or
-/// smaller is ranked whole. Training scenes hold 4 to about 40 people; 32 keep a 200-person scene within 100 ms.
+/// smaller is ranked whole. Training scenes hold 4 to about 40 people.
 pub const LOCAL_CONTEXT: usize = 32;
 
-/// Hypotheses scored per forward pass in a crowd.
-pub const CHUNK: usize = 64;
+/// Hypotheses scored per forward pass in a crowd (16 and 64 were slower on 2 cores).
+pub const CHUNK: usize = 32;
+
+/// The largest candidate ranked in a crowd: bigger ones (halves of the crowd, most of
+/// them) would each be a scene of their own size, and are given [`UNRANKED`].
+pub const MAX_CROWD_GROUP: usize = 24;
+
+/// The score of a candidate not ranked, below any the network gives (cosines are at
+/// least -1).
+pub const UNRANKED: f32 = -2.0;
 
 /// The local scene of `hypothesis`: its members and the nearest others (by distance to
 /// the nearest member), up to [`LOCAL_CONTEXT`] people, in `people`'s order.
 pub fn local_people(people: &[Person], hypothesis: &[PersonId]) -> Vec<Person> {
+    local_indices(people, hypothesis).into_iter().map(|i| people[i]).collect()
+}
+
+/// The indices into `people` of [`local_people`], ascending.
+pub fn local_indices(people: &[Person], hypothesis: &[PersonId]) -> Vec<usize> {
     let members: Vec<&Person> = people.iter().filter(|p| hypothesis.contains(&p.id)).collect();
     let mut others: Vec<(f64, usize)> = people
         .iter()
@@ -40,7 +55,7 @@ pub fn local_people(people: &[Person], hypothesis: &[PersonId]) -> Vec<Person> {
     let mut keep: Vec<usize> = others.into_iter().map(|(_, i)| i).collect();
     keep.extend(people.iter().enumerate().filter(|(_, p)| hypothesis.contains(&p.id)).map(|(i, _)| i));
     keep.sort_unstable();
-    keep.into_iter().map(|i| people[i]).collect()
+    keep
 }
 
 /// Ranks `hypotheses` of a crowd, each in its local scene (see the module docs), with an
@@ -60,31 +75,41 @@ pub fn rank_local(
     }
     let cfg = model.config();
     let device = groupjoin_nn::device();
-    let (mut scores, mut topology) = (Vec::with_capacity(hypotheses.len()), Vec::with_capacity(hypotheses.len()));
-    for chunk in hypotheses.chunks(CHUNK) {
-        let mut feats: Vec<SceneFeatures> = Vec::with_capacity(chunk.len());
-        let mut members = Vec::with_capacity(chunk.len());
-        for h in chunk {
-            let people = local_people(scene.people, h);
+    // Candidates too big for a crowd keep a score below any the network gives.
+    let mut scores = vec![UNRANKED; hypotheses.len()];
+    let mut topology = vec![vec![1.0 / Topology::COUNT as f32; Topology::COUNT]; hypotheses.len()];
+    let ranked: Vec<usize> = (0..hypotheses.len()).filter(|&i| hypotheses[i].len() <= MAX_CROWD_GROUP).collect();
+    // The scene pass once: person tokens do not attend to one another there.
+    let full = features::scene_features(scene, cfg.scale, cfg.text_dim)?;
+    let batch = features::scene_batch(&[&full], &[text], cfg.text_dim, &device)?;
+    let persons = batch.people.dim(1)?;
+    let landmarks = batch.landmarks.dim(1)?;
+    let encoded = model.encode(&batch)?;
+    for indices in ranked.chunks(CHUNK) {
+        let mut feats: Vec<SceneFeatures> = Vec::with_capacity(indices.len());
+        let (mut members, mut sets) = (Vec::with_capacity(indices.len()), Vec::with_capacity(indices.len()));
+        for &i in indices {
+            let set = local_indices(scene.people, &hypotheses[i]);
+            let people: Vec<Person> = set.iter().map(|&k| scene.people[k]).collect();
             let f = features::scene_features(&SceneInput { people: &people, ..*scene }, cfg.scale, cfg.text_dim)?;
-            members.push(f.member_indices(h)?);
+            members.push(f.member_indices(&hypotheses[i])?);
             feats.push(f);
+            sets.push(set);
         }
-        let refs: Vec<&SceneFeatures> = feats.iter().collect();
-        let batch = features::scene_batch(&refs, &vec![text; chunk.len()], cfg.text_dim, &device)?;
-        let (p, l) = (batch.people.dim(1)?, batch.landmarks.dim(1)?);
-        let enc = model.encode(&batch)?;
-        let n = chunk.len();
+        let enc = encoded.local(&sets, persons)?;
+        let (n, p) = (indices.len(), sets.iter().map(Vec::len).max().unwrap_or(0));
         let membership: Vec<u32> =
-            feats.iter().zip(&members).flat_map(|(f, m)| features::membership_row(f, m, p, l)).collect();
-        let membership = Tensor::from_vec(membership, (n, p + l), &device)?;
+            feats.iter().zip(&members).flat_map(|(f, m)| features::membership_row(f, m, p, landmarks)).collect();
+        let membership = Tensor::from_vec(membership, (n, p + landmarks), &device)?;
         let rows = Tensor::arange(0u32, n as u32, &device)?;
         let stats: Vec<f32> =
             feats.iter().zip(&members).flat_map(|(f, m)| features::hypothesis_features(f, m)).collect();
         let stats = Tensor::from_vec(stats, (n, HYPOTHESIS_FEATURES), &device)?;
         let (s, t) = model.score(&enc, &rows, &membership, &stats)?;
-        scores.extend(s.to_vec1::<f32>()?);
-        topology.extend(candle_nn::ops::softmax(&t.to_dtype(DType::F32)?, 1)?.to_vec2::<f32>()?);
+        let probs = candle_nn::ops::softmax(&t.to_dtype(DType::F32)?, 1)?.to_vec2::<f32>()?;
+        for ((&i, s), p) in indices.iter().zip(s.to_vec1::<f32>()?).zip(probs) {
+            (scores[i], topology[i]) = (s, p);
+        }
     }
     if scores.iter().any(|s| !s.is_finite()) {
         return Err(RankerError::NonFiniteScore);
@@ -105,7 +130,44 @@ pub fn rank_local(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Config;
+    use crate::features::LandmarkInput;
+    use candle_nn::{VarBuilder, VarMap};
+    use groupjoin_geometry::Pose2;
     use groupjoin_geometry::math::Point2;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn a_scene_within_the_context_ranks_locally_as_it_does_whole() {
+        // Every local scene then holds everyone: the gathered encoding must give the
+        // whole-scene scores, padding and all.
+        let cfg = Config { dim: 16, heads: 2, layers: 2, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        let varmap = VarMap::new();
+        let device = candle_core::Device::Cpu;
+        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
+        crate::train::reseed(&varmap, 3).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let people: Vec<Person> = (0..9)
+            .map(|i| Person::new(i, Point2::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0)), Some(0.3)))
+            .collect();
+        let label: Vec<f32> = (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let landmarks = [LandmarkInput { label_embedding: label, outline: vec![Point2::new(1.0, 2.0)] }];
+        let scene = SceneInput { robot: Pose2::new(0.5, -0.5, 0.3), people: &people, landmarks: &landmarks };
+        let text = TextFeatures {
+            tokens: (0..5 * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            len: 5,
+            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+        };
+        let hypotheses = vec![vec![0, 1, 2], vec![3, 4], vec![5, 6, 7, 8], vec![0, 8]];
+        let local = rank_local(&model, &scene, &text, &hypotheses, None).unwrap();
+        let features = features::scene_features(&scene, cfg.scale, cfg.text_dim).unwrap();
+        let members: Vec<Vec<usize>> = hypotheses.iter().map(|h| features.member_indices(h).unwrap()).collect();
+        let whole = crate::rank_features_with(&model, &features, &text, &members).unwrap();
+        for (a, b) in local.scores.iter().zip(&whole.scores) {
+            assert!((a - b).abs() < 1e-5, "{:?} vs {:?}", local.scores, whole.scores);
+        }
+        assert_eq!(local.best, whole.best);
+    }
 
     #[test]
     fn the_local_scene_keeps_members_and_their_nearest_neighbours() {

@@ -147,6 +147,55 @@ pub struct Encoded {
     image: Tensor,
 }
 
+impl Encoded {
+    /// Local scenes cut from a one-scene encoding: scene `r` holds the person tokens
+    /// `people[r]` (indices into the scene's first `persons` token slots, in order) and
+    /// every landmark slot. The scene pass attends to the instruction only, never token
+    /// to token, so this equals encoding each local scene on its own, at the cost of one
+    /// gather.
+    ///
+    /// # Errors
+    /// Candle's, for an encoding of more than one scene or an index out of range.
+    pub fn local(&self, people: &[Vec<usize>], persons: usize) -> Result<Encoded> {
+        let (_, n_tok, d) = self.tokens.dims3()?;
+        let (n, p) = (people.len(), people.iter().map(Vec::len).max().unwrap_or(0));
+        let k = p + n_tok.saturating_sub(persons);
+        let full_mask: Vec<f32> = self.token_mask.squeeze(0)?.to_vec1()?;
+        let full_dist: Vec<f32> = self.distances.squeeze(0)?.flatten_all()?.to_vec1()?;
+        let (mut index, mut mask, mut distances) =
+            (Vec::with_capacity(n * k), Vec::with_capacity(n * k), vec![0f32; n * k * k]);
+        for (r, set) in people.iter().enumerate() {
+            let slots: Vec<Option<usize>> = set
+                .iter()
+                .map(|&i| Some(i))
+                .chain(std::iter::repeat_n(None, p - set.len()))
+                .chain((persons..n_tok).map(Some))
+                .collect();
+            for (u, a) in slots.iter().enumerate() {
+                index.push(a.unwrap_or(0) as u32);
+                mask.push(a.map_or(0.0, |a| full_mask[a]));
+                for (v, b) in slots.iter().enumerate() {
+                    if let (Some(a), Some(b)) = (a, b) {
+                        distances[(r * k + u) * k + v] = full_dist[a * n_tok + b];
+                    }
+                }
+            }
+        }
+        let device = self.tokens.device();
+        let index = Tensor::from_vec(index, n * k, device)?;
+        let first = Tensor::zeros(n, DType::U32, device)?;
+        Ok(Encoded {
+            tokens: self.tokens.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, d))?,
+            distances: Tensor::from_vec(distances, (n, k, k), device)?,
+            token_mask: Tensor::from_vec(mask, (n, k), device)?,
+            text: self.text.index_select(&first, 0)?,
+            text_mask: self.text_mask.index_select(&first, 0)?,
+            text_vec: self.text_vec.index_select(&first, 0)?,
+            image: self.image.index_select(&first, 0)?,
+        })
+    }
+}
+
 /// Multi-head attention of `x (B, N, d)` over `ctx (B, M, d)` with a key mask `(B, M)`.
 #[derive(Debug, Clone)]
 struct Attention {

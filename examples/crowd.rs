@@ -1,0 +1,56 @@
+//! A query in a crowd: a sample scene among `N` bystanders scattered within `R` metres
+//! of the robot (seeded), answered with per-stage timings and the number of candidates.
+//!
+//! `cargo run --release --example crowd -- [N] [R]` (defaults 200 and 18). Peak memory:
+//! run it under `/usr/bin/time -v`.
+
+use std::f64::consts::PI;
+
+use groupjoin::geometry::math::Vector2;
+use groupjoin::prelude::*;
+use rand::{RngExt, SeedableRng};
+
+fn main() -> anyhow::Result<()> {
+    let mut args = std::env::args().skip(1);
+    let n: usize = args.next().map_or(Ok(200), |a| a.parse())?;
+    let radius: f64 = args.next().map_or(Ok(18.0), |a| a.parse())?;
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir())?;
+    let loaded = LoadedScene::load("examples/scenes/two_groups.json")?;
+    let mut observation = Observation::from_scene(&loaded);
+    let mut placed: Vec<_> = observation.place()?.iter().map(|p| p.position).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let robot = observation.robot.position();
+    while placed.len() < n {
+        let (r, a) = (radius * rng.random::<f64>().sqrt(), 2.0 * PI * rng.random::<f64>());
+        let p = robot + Vector2::new(r * a.cos(), r * a.sin());
+        if placed.iter().all(|q| (q - p).norm() >= 0.6) {
+            let id = 1000 + placed.len() as u32;
+            observation.people.push(Detection::Tracked(Person::new(id, p, Some(rng.random_range(-PI..PI)))));
+            placed.push(p);
+        }
+    }
+    let instruction = &loaded.scene.instruction;
+    for _ in 0..2 {
+        match pipeline.join_goal(&observation, instruction) {
+            Ok(goal) => {
+                let t = goal.timing;
+                let big = goal.hypotheses.iter().filter(|h| h.members.len() > 24).count();
+                let members: usize = goal.hypotheses.iter().map(|h| h.members.len()).sum();
+                println!("candidates over 24 people (not ranked in a crowd): {big}; members in all: {members}");
+                println!(
+                    "{n} people: group {:?}, {} candidates; project {:.1} ms, hypotheses {:.1} ms, text {:.1} ms, ranking {:.1} ms, goal {:.1} ms, total {:.1} ms",
+                    goal.group,
+                    goal.hypotheses.len(),
+                    t.project,
+                    t.hypotheses,
+                    t.text,
+                    t.ranking,
+                    t.goal,
+                    t.total
+                );
+            }
+            Err(e) => println!("{n} people: {e}"),
+        }
+    }
+    Ok(())
+}
