@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use groupjoin::eval::grounding::same_set;
 use groupjoin::ranker::Ranker;
 use groupjoin::ranker::confidence::{Confidence, expected_calibration_error};
 use groupjoin::sim::Simulated;
@@ -79,11 +80,8 @@ fn rank_all(ranker: &Ranker, encoder: &TextEncoder, sims: &[Simulated], absent: 
         bar.inc(1);
         let prep = Prepared::new(s, &labels, &cfg)?.linked()?;
         let ranking = prep.rank_instruction(ranker.model(), &s.scene.instruction, text)?;
-        let mut picked = prep.candidates[ranking.best].clone();
-        picked.sort_unstable();
-        let mut truth = s.groups[0].members.clone();
-        truth.sort_unstable();
-        out.push(Ranked { scores: ranking.scores, exact: !absent && picked == truth });
+        let exact = !absent && same_set(&prep.candidates[ranking.best], &s.groups[0].members);
+        out.push(Ranked { scores: ranking.scores, exact });
     }
     bar.finish_and_clear();
     Ok(out)

@@ -258,8 +258,7 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
         let members = &s.groups[0].members;
         let pts: Vec<_> =
             s.scene.people.iter().filter(|p| members.contains(&p.id)).filter_map(|p| p.position()).collect();
-        let n = pts.len().max(1) as f64;
-        let c = pts.iter().fold(groupjoin::geometry::math::Point2::origin(), |a, p| a + p.coords / n);
+        let c = groupjoin::social::group::centroid(&pts);
         let r = &mut s.scene.robot;
         let bearing = (c.y - r.y).atan2(c.x - r.x);
         r.yaw = groupjoin::geometry::math::normalize_angle(bearing - turn);

@@ -261,11 +261,15 @@ impl Prepared {
         instruction: &str,
         text: &TextFeatures,
     ) -> groupjoin_ranker::Result<Ranking> {
-        let prior = groupjoin_ranker::count::count_prior(instruction, self.candidates.iter().map(Vec::len));
-        if self.people.len() > groupjoin_ranker::local::LOCAL_CONTEXT {
-            let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
-            return groupjoin_ranker::local::rank_local(model, &scene, text, &self.candidates, prior.as_deref());
-        }
-        groupjoin_ranker::rank_features_with_prior(model, &self.features, text, &self.members, prior.as_deref())
+        let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
+        groupjoin_ranker::rank_instruction_with(
+            model,
+            &scene,
+            &self.features,
+            &self.candidates,
+            &self.members,
+            instruction,
+            text,
+        )
     }
 }

@@ -116,7 +116,8 @@ pub struct GroundingTally {
     pub topology_correct: usize,
 }
 
-fn same_set(a: &[PersonId], b: &[PersonId]) -> bool {
+/// Whether two groups have the same members (ids are unique), in any order.
+pub fn same_set(a: &[PersonId], b: &[PersonId]) -> bool {
     a.len() == b.len() && a.iter().all(|x| b.contains(x))
 }
 

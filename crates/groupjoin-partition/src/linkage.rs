@@ -59,25 +59,14 @@ pub fn single_linkage(people: &[Person], budget: usize) -> Vec<Vec<PersonId>> {
 
 /// `spectral` followed by every single-linkage merge of `people` that is not already
 /// among them (compared as sets): the candidates the end-to-end pipeline ranks.
-pub fn with_single_linkage(mut spectral: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
-    let sorted = |h: &[PersonId]| {
-        let mut x = h.to_vec();
-        x.sort_unstable();
-        x
-    };
-    let have: Vec<Vec<PersonId>> = spectral.iter().map(|h| sorted(h)).collect();
+pub fn with_single_linkage(spectral: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
     // Every merge joins two components, so none is a singleton.
-    for h in single_linkage(people, people.len()) {
-        if !have.contains(&h) {
-            spectral.push(h);
-        }
-    }
-    spectral
+    append_new(spectral, single_linkage(people, people.len()))
 }
 
-/// `candidates` followed by every [`crate::queue_chains`] chain of `people` (default
-/// [`crate::ChainParams`]) not already among them, compared as sets.
-pub fn with_chains(mut candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
+/// `candidates` followed by each of `more` (members sorted) not already among them,
+/// compared as sets.
+fn append_new(mut candidates: Vec<Vec<PersonId>>, more: Vec<Vec<PersonId>>) -> Vec<Vec<PersonId>> {
     let mut have: Vec<Vec<PersonId>> = candidates
         .iter()
         .map(|h| {
@@ -86,13 +75,19 @@ pub fn with_chains(mut candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec
             x
         })
         .collect();
-    for chain in crate::queue_chains(people, &crate::ChainParams::default()) {
-        if !have.contains(&chain) {
-            have.push(chain.clone());
-            candidates.push(chain);
+    for h in more {
+        if !have.contains(&h) {
+            have.push(h.clone());
+            candidates.push(h);
         }
     }
     candidates
+}
+
+/// `candidates` followed by every [`crate::queue_chains`] chain of `people` (default
+/// [`crate::ChainParams`]) not already among them, compared as sets.
+pub fn with_chains(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
+    append_new(candidates, crate::queue_chains(people, &crate::ChainParams::default()))
 }
 
 /// The candidates the end-to-end pipeline ranks: the spectral hypotheses of `params`,

@@ -309,13 +309,7 @@ impl PyJoinGoal {
     /// `group` and `poses` are empty).
     #[getter]
     fn grounding(&self) -> Option<(f64, &'static str)> {
-        self.goal.grounding.map(|g| {
-            let status = match g.status {
-                groupjoin::scene::GroundingStatus::Ok => "ok",
-                groupjoin::scene::GroundingStatus::NoGroupFits => "no_group_fits",
-            };
-            (g.probability, status)
-        })
+        self.goal.grounding.map(|g| (g.probability, g.status.as_str()))
     }
 
     /// Every ranked candidate as `(members, score)`, best first.

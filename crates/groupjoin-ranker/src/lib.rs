@@ -169,6 +169,35 @@ pub struct Ranking {
 }
 
 impl Ranking {
+    /// The ranking of `scores` (the network's, one per hypothesis) with `prior` added:
+    /// the best hypothesis, and its topology from `topology_of(best)`, the probabilities
+    /// of queue, conversation, audience.
+    ///
+    /// # Errors
+    /// [`RankerError::NonFiniteScore`], [`RankerError::BadHypothesis`] for a prior of the
+    /// wrong length, and `topology_of`'s.
+    pub(crate) fn pick(
+        mut scores: Vec<f32>,
+        prior: Option<&[f32]>,
+        topology_of: impl FnOnce(usize) -> Result<Vec<f32>>,
+    ) -> Result<Self> {
+        if scores.iter().any(|s| !s.is_finite()) {
+            return Err(RankerError::NonFiniteScore);
+        }
+        let r = scores.len();
+        if let Some(prior) = prior {
+            if prior.len() != r {
+                return Err(RankerError::BadHypothesis { index: prior.len().min(r) });
+            }
+            scores.iter_mut().zip(prior).for_each(|(s, p)| *s += p);
+        }
+        let best = (0..r).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
+        let probs = topology_of(best)?;
+        let t = (0..Topology::COUNT).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
+        let topology_probs = std::array::from_fn(|k| probs.get(k).copied().unwrap_or(0.0));
+        Ok(Self { scores, best, topology: Topology::ALL[t], topology_probs })
+    }
+
     /// Hypothesis indices from best to worst.
     pub fn order(&self) -> Vec<usize> {
         let mut order: Vec<usize> = (0..self.scores.len()).collect();
@@ -249,14 +278,10 @@ impl Ranker {
     ) -> Result<Ranking> {
         let cfg = self.model.config();
         let scene = SceneInput { robot: ranking_viewpoint(scene.robot, scene.people, instruction), ..*scene };
-        let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len));
-        let text = TextFeatures::from_encoding(text)?;
-        if scene.people.len() > local::LOCAL_CONTEXT {
-            return local::rank_local(&self.model, &scene, &text, hypotheses, prior.as_deref());
-        }
         let features = features::scene_features(&scene, cfg.scale, cfg.text_dim)?;
         let members = hypotheses.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>>>()?;
-        rank_features_with_prior(&self.model, &features, &text, &members, prior.as_deref())
+        let text = TextFeatures::from_encoding(text)?;
+        rank_instruction_with(&self.model, &scene, &features, hypotheses, &members, instruction, &text)
     }
 
     /// As [`Ranker::rank`], on precomputed features, hypotheses as token indices.
@@ -316,19 +341,31 @@ pub fn rank_features_with_prior(
     let stats: Vec<f32> = hypotheses.iter().flat_map(|h| features::hypothesis_features(scene, h)).collect();
     let stats = Tensor::from_vec(stats, (r, model::HYPOTHESIS_FEATURES), &device)?;
     let (scores, topology) = model.score(&enc, &rows, &membership, &stats)?;
-    let mut scores: Vec<f32> = scores.to_vec1()?;
-    if scores.iter().any(|s| !s.is_finite()) {
-        return Err(RankerError::NonFiniteScore);
+    Ranking::pick(scores.to_vec1()?, prior, |best| {
+        Ok(candle_nn::ops::softmax(&topology.get(best)?, 0)?.to_vec1::<f32>()?)
+    })
+}
+
+/// How [`Ranker::rank_instruction`] ranks a scene whose features (robot already at the
+/// [`ranking_viewpoint`]) and candidates' token indices are built: the count the
+/// instruction states as a prior, and a crowd beyond [`local::LOCAL_CONTEXT`] people
+/// ranked candidate by candidate in local scenes. `scene` is what `features` were built
+/// from; `hypotheses` are the candidates as ids, `members` as token indices.
+///
+/// # Errors
+/// As [`Ranker::rank`].
+pub fn rank_instruction_with(
+    model: &GeoEncoder,
+    scene: &SceneInput<'_>,
+    features: &SceneFeatures,
+    hypotheses: &[Vec<PersonId>],
+    members: &[Vec<usize>],
+    instruction: &str,
+    text: &TextFeatures,
+) -> Result<Ranking> {
+    let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len));
+    if scene.people.len() > local::LOCAL_CONTEXT {
+        return local::rank_local(model, scene, text, hypotheses, prior.as_deref());
     }
-    if let Some(prior) = prior {
-        if prior.len() != r {
-            return Err(RankerError::BadHypothesis { index: prior.len().min(r) });
-        }
-        scores.iter_mut().zip(prior).for_each(|(s, p)| *s += p);
-    }
-    let best = (0..r).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
-    let probs = candle_nn::ops::softmax(&topology.get(best)?, 0)?.to_vec1::<f32>()?;
-    let t = (0..Topology::COUNT).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
-    let topology_probs = std::array::from_fn(|k| probs.get(k).copied().unwrap_or(0.0));
-    Ok(Ranking { scores, best, topology: Topology::ALL[t], topology_probs })
+    rank_features_with_prior(model, features, text, members, prior.as_deref())
 }

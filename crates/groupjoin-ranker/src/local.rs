@@ -33,12 +33,8 @@ pub const MAX_CROWD_GROUP: usize = 24;
 pub const UNRANKED: f32 = -2.0;
 
 /// The local scene of `hypothesis`: its members and the nearest others (by distance to
-/// the nearest member), up to [`LOCAL_CONTEXT`] people, in `people`'s order.
-pub fn local_people(people: &[Person], hypothesis: &[PersonId]) -> Vec<Person> {
-    local_indices(people, hypothesis).into_iter().map(|i| people[i]).collect()
-}
-
-/// The indices into `people` of [`local_people`], ascending.
+/// the nearest member), up to [`LOCAL_CONTEXT`] people, as indices into `people`,
+/// ascending (so in `people`'s order).
 pub fn local_indices(people: &[Person], hypothesis: &[PersonId]) -> Vec<usize> {
     let members: Vec<&Person> = people.iter().filter(|p| hypothesis.contains(&p.id)).collect();
     let mut others: Vec<(f64, usize)> = people
@@ -111,20 +107,7 @@ pub fn rank_local(
             (scores[i], topology[i]) = (s, p);
         }
     }
-    if scores.iter().any(|s| !s.is_finite()) {
-        return Err(RankerError::NonFiniteScore);
-    }
-    if let Some(prior) = prior {
-        if prior.len() != scores.len() {
-            return Err(RankerError::BadHypothesis { index: prior.len().min(scores.len()) });
-        }
-        scores.iter_mut().zip(prior).for_each(|(s, p)| *s += p);
-    }
-    let best = (0..scores.len()).max_by(|&a, &b| scores[a].total_cmp(&scores[b])).unwrap_or(0);
-    let probs = &topology[best];
-    let t = (0..Topology::COUNT).max_by(|&a, &b| probs[a].total_cmp(&probs[b])).unwrap_or(0);
-    let topology_probs = std::array::from_fn(|k| probs.get(k).copied().unwrap_or(0.0));
-    Ok(Ranking { scores, best, topology: Topology::ALL[t], topology_probs })
+    Ranking::pick(scores, prior, |best| Ok(std::mem::take(&mut topology[best])))
 }
 
 #[cfg(test)]
@@ -173,12 +156,12 @@ mod tests {
     fn the_local_scene_keeps_members_and_their_nearest_neighbours() {
         let people: Vec<Person> =
             (0..100).map(|i| Person::new(i, Point2::new(f64::from(i) * 0.5, 0.0), None)).collect();
-        let local = local_people(&people, &[50, 51]);
+        let local: Vec<Person> = local_indices(&people, &[50, 51]).into_iter().map(|i| people[i]).collect();
         assert_eq!(local.len(), LOCAL_CONTEXT);
         assert!(local.iter().any(|p| p.id == 50) && local.iter().any(|p| p.id == 51));
         assert!(local.iter().all(|p| (f64::from(p.id) - 50.5).abs() <= 21.0), "only the nearest");
         assert!(local.windows(2).all(|w| w[0].id < w[1].id), "in the scene's order");
         let few = &people[..10];
-        assert_eq!(local_people(few, &[3]).len(), 10);
+        assert_eq!(local_indices(few, &[3]).len(), 10);
     }
 }

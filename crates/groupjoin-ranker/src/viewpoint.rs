@@ -64,8 +64,8 @@ pub fn ranking_viewpoint(robot: Pose2, people: &[Person], instruction: &str) -> 
     if people.is_empty() || is_egocentric(instruction) {
         return robot;
     }
-    let n = people.len() as f64;
-    let centre = people.iter().fold(Point2::origin(), |a, p| a + p.position.coords / n);
+    let points: Vec<Point2> = people.iter().map(|p| p.position).collect();
+    let centre = groupjoin_social::group::centroid(&points);
     let to_centre = centre - robot.position();
     match heading_of(&to_centre) {
         Some(yaw) if to_centre.norm() >= 0.5 => Pose2::new(robot.x, robot.y, yaw),

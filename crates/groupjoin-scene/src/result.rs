@@ -99,6 +99,16 @@ pub enum GroundingStatus {
     NoGroupFits,
 }
 
+impl GroundingStatus {
+    /// The name the result format uses (`ok`, `no_group_fits`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::NoGroupFits => "no_group_fits",
+        }
+    }
+}
+
 impl JoinResult {
     /// Parses one JSON line, checking the schema; `file` names the source in errors.
     pub fn from_json(file: &Path, text: &str) -> Result<Self> {
@@ -108,5 +118,17 @@ impl JoinResult {
     /// One JSON line.
     pub fn to_json_line(&self) -> String {
         serde_json::to_string(self).expect("a result always serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_names_are_the_serialised_ones() {
+        for s in [GroundingStatus::Ok, GroundingStatus::NoGroupFits] {
+            assert_eq!(serde_json::to_string(&s).unwrap(), format!("\"{}\"", s.as_str()));
+        }
     }
 }

@@ -123,6 +123,11 @@ impl Figure {
         }
     }
 
+    /// The map area's world window, `(lo, hi)` corners, the margin included.
+    pub(crate) fn window(&self) -> (Point2, Point2) {
+        (self.lo, self.hi)
+    }
+
     /// Pixels per world metre of the map area.
     pub(crate) fn px_per_m(&self) -> f64 {
         self.px_per_m

@@ -22,6 +22,7 @@ use groupjoin_scene::{RankedHypothesis, Scene};
 
 use self::figure::{Colour, ColourBar, Figure, Stroke, Swatch, rgb, viridis};
 use crate::error::Result;
+use crate::grounding::same_set;
 
 /// Members of the grounded group (Okabe-Ito blue).
 const MEMBER: Colour = rgb(0, 114, 178);
@@ -158,19 +159,12 @@ fn subtitle(drawing: &JoinDrawing<'_>) -> String {
     let score = drawing
         .candidates
         .iter()
-        .find(|c| same_members(&c.members, drawing.group))
+        .find(|c| same_set(&c.members, drawing.group))
         .map(|c| format!(", score {:+.3}", c.score))
         .unwrap_or_default();
     let article = |t: &str| if t.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" };
     let topology = drawing.topology.map(|t| format!(", {} {t}", article(t))).unwrap_or_default();
     format!("grounded group {:?}{topology}{score}; {} candidates", drawing.group, drawing.candidates.len())
-}
-
-fn same_members(a: &[u32], b: &[u32]) -> bool {
-    let (mut a, mut b) = (a.to_vec(), b.to_vec());
-    a.sort_unstable();
-    b.sort_unstable();
-    a == b
 }
 
 /// The energy over the free cells in viridis, occupied cells hatched grey, and the
@@ -211,11 +205,7 @@ fn draw_energy(fig: &mut Figure, map: &EnergyLayer<'_>) {
     fig.legend(Swatch::Square(viridis(0.1)), "energy map (dark = preferred)");
     fig.legend(Swatch::Square(rgb(222, 222, 222)), "not free (obstacle, people)");
     fig.legend(Swatch::Line(rgb(160, 160, 160)), "heading field (white arrows)");
-    fig.colour_bar(ColourBar { lo, hi, label: "energy (low = preferred)".to_owned(), colour_of: viridis_f64 });
-}
-
-fn viridis_f64(t: f64) -> Colour {
-    viridis(t)
+    fig.colour_bar(ColourBar { lo, hi, label: "energy (low = preferred)".to_owned(), colour_of: viridis });
 }
 
 /// The best candidates other than the grounded group, each as a rounded hull around its
@@ -225,7 +215,7 @@ fn draw_candidates(fig: &mut Figure, view: &SceneView, drawing: &JoinDrawing<'_>
     if let Some(hull) = rounded_hull(&drawing.group.iter().filter_map(at).collect::<Vec<_>>(), 0.42) {
         fig.polygon(hull, Some(Colour { 3: 0.12, ..MEMBER }), Some(Stroke(MEMBER, 3)));
     }
-    let others = drawing.candidates.iter().enumerate().filter(|(_, c)| !same_members(&c.members, drawing.group));
+    let others = drawing.candidates.iter().enumerate().filter(|(_, c)| !same_set(&c.members, drawing.group));
     for (k, (rank, c)) in others.take(OUTLINED_CANDIDATES).enumerate() {
         let pts: Vec<Point2> = c.members.iter().filter_map(at).collect();
         let Some(hull) = rounded_hull(&pts, 0.55 + 0.12 * k as f64) else { continue };
@@ -279,8 +269,7 @@ fn draw_obstacles(fig: &mut Figure, view: &SceneView) {
         fig.legend(Swatch::Square(OBSTACLE), "obstacle");
     }
     for l in &view.landmarks {
-        let n = l.outline.len().max(1) as f64;
-        let centre = l.outline.iter().fold(Point2::origin(), |a, p| a + p.coords / n);
+        let centre = groupjoin_social::group::centroid(&l.outline);
         if l.outline.len() >= 3 {
             fig.polygon(l.outline.clone(), Some(Colour { 3: 0.15, ..LANDMARK }), Some(Stroke(LANDMARK, 2)));
         } else {
@@ -345,15 +334,11 @@ pub fn validity_map(scene: &Scene, poses: &[Pose2], path: &Path) -> Result<()> {
         ),
     );
     let step = 0.1;
-    let pts = view.extent();
-    let lo = pts.iter().fold(Point2::new(f64::INFINITY, f64::INFINITY), |a, p| Point2::new(a.x.min(p.x), a.y.min(p.y)));
-    let hi = pts
-        .iter()
-        .fold(Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY), |a, p| Point2::new(a.x.max(p.x), a.y.max(p.y)));
-    let (nx, ny) = (((hi.x - lo.x + 3.0) / step).ceil() as usize, ((hi.y - lo.y + 3.0) / step).ceil() as usize);
+    let (lo, hi) = fig.window();
+    let (nx, ny) = (((hi.x - lo.x) / step).ceil() as usize, ((hi.y - lo.y) / step).ceil() as usize);
     for iy in 0..ny {
         for ix in 0..nx {
-            let (x, y) = (lo.x - 1.5 + ix as f64 * step, lo.y - 1.5 + iy as f64 * step);
+            let (x, y) = (lo.x + ix as f64 * step, lo.y + iy as f64 * step);
             let p = Point2::new(x + step / 2.0, y + step / 2.0);
             let ok = judge.judge(&Pose2::new(p.x, p.y, judge.target_heading(&p))).pose();
             let colour = if ok { rgb(120, 205, 120) } else { rgb(250, 232, 232) };
