@@ -22,7 +22,8 @@ pub struct StageTimes {
     pub total: f64,
 }
 
-/// How many poses to extract, and the sampling seed.
+/// How many poses to extract, the sampling seed, and the group's topology when the
+/// caller knows it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct JoinOptions {
     /// Distinct low-energy modes (default: `5`).
@@ -31,11 +32,16 @@ pub struct JoinOptions {
     pub samples: usize,
     /// Seed of the sampling (default: `0`).
     pub seed: u64,
+    /// The group's topology for [`Pipeline::join_group`](crate::Pipeline::join_group)
+    /// (default: `None`; grounding sets the ranker's): with it, every returned pose
+    /// carries its check against that topology's rules, and a conversation's map gets the
+    /// joiners' preference.
+    pub topology: Option<Topology>,
 }
 
 impl Default for JoinOptions {
     fn default() -> Self {
-        Self { modes: 5, samples: 10, seed: 0 }
+        Self { modes: 5, samples: 10, seed: 0, topology: None }
     }
 }
 
@@ -45,7 +51,8 @@ impl Default for JoinOptions {
 pub struct JoinGoal {
     /// The grounded group's member ids.
     pub group: Vec<PersonId>,
-    /// Its topology: the ranker's, or `None` from [`Pipeline::join_group`](crate::Pipeline::join_group).
+    /// Its topology: the ranker's, or the caller's [`JoinOptions::topology`] for
+    /// [`Pipeline::join_group`](crate::Pipeline::join_group).
     pub topology: Option<Topology>,
     /// The ranker's probabilities of queue, conversation, audience.
     pub topology_probs: Option<[f32; Topology::COUNT]>,
@@ -55,7 +62,10 @@ pub struct JoinGoal {
     pub map: EnergyMap,
     /// The distinct low-energy modes, lowest first. Like the samples, each has passed the
     /// exact check against the obstacle shapes and everyone's clearance
-    /// ([`groupjoin_goal::clearance`]): moved to free space, or dropped.
+    /// ([`groupjoin_goal::clearance`]): moved to free space, or dropped; none lies where the
+    /// decoder's energy is above [`groupjoin_goal::ENERGY_CUTOFF`]; and each carries its
+    /// check against the topology's rules (`check`: valid, or the rule it breaks) when
+    /// the topology is known.
     pub modes: Vec<ScoredPose>,
     /// Poses sampled from the map, lowest energy first (repeats allowed).
     pub samples: Vec<ScoredPose>,

@@ -71,7 +71,7 @@ pub mod prelude {
     #[doc(no_inline)]
     pub use groupjoin_geometry::prelude::*;
     #[doc(no_inline)]
-    pub use groupjoin_goal::{EnergyMap, MapChannels, ScoredPose};
+    pub use groupjoin_goal::{EnergyMap, MapChannels, PoseCheck, ScoredPose};
     #[doc(no_inline)]
     pub use groupjoin_partition::prelude::*;
     #[doc(no_inline)]

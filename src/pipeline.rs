@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use groupjoin_geometry::{Person, PersonId};
 use groupjoin_goal::clearance::Clearance;
-use groupjoin_goal::{GoalInput, GoalModel};
+use groupjoin_goal::{GoalInput, GoalModel, PoseCheck, Preference};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
@@ -46,6 +46,7 @@ pub struct Pipeline {
     text: TextEncoder,
     ranker: Ranker,
     goal: GoalModel,
+    preference: Option<Preference>,
     hypotheses: ValidHypothesisParams,
     labels: EmbeddingCache,
     /// The last few instructions' encodings: a robot repeats one instruction frame after
@@ -56,7 +57,8 @@ pub struct Pipeline {
 }
 
 impl Pipeline {
-    /// Loads `text-encoder/`, `ranker/` and `goal/` from a weights directory (the
+    /// Loads `text-encoder/`, `ranker/`, `goal/` and `preference/` (where real people
+    /// join a conversation, [`groupjoin_goal::preference`]) from a weights directory (the
     /// repository's `weights/`, see [`default_weights_dir`]).
     ///
     /// # Errors
@@ -71,20 +73,31 @@ impl Pipeline {
             .map_err(|e| load_err("text encoder", "text-encoder")(e.into()))?;
         let ranker = Ranker::from_dir(dir.join("ranker")).map_err(|e| load_err("ranker", "ranker")(e.into()))?;
         let goal = GoalModel::from_dir(dir.join("goal")).map_err(|e| load_err("goal decoder", "goal")(e.into()))?;
-        Ok(Self::from_parts(text, ranker, goal))
+        let preference = Preference::from_dir(dir.join("preference"))
+            .map_err(|e| load_err("joiners' preference", "preference")(e.into()))?;
+        Ok(Self::from_parts(text, ranker, goal).with_preference(Some(preference)))
     }
 
-    /// From models loaded elsewhere (other directories, a freshly trained model).
+    /// From models loaded elsewhere (other directories, a freshly trained model), without
+    /// the joiners' preference ([`Pipeline::with_preference`] adds it).
     pub fn from_parts(text: TextEncoder, ranker: Ranker, goal: GoalModel) -> Self {
         Self {
             text,
             ranker,
             goal,
+            preference: None,
             hypotheses: HypothesisParams::new().check().expect("the defaults are valid"),
             labels: EmbeddingCache::default(),
             instructions: Mutex::new(Vec::new()),
             models: Mutex::new(()),
         }
+    }
+
+    /// With (or, given `None`, without) the joiners' preference added to the energy maps
+    /// of conversations.
+    pub fn with_preference(mut self, preference: Option<Preference>) -> Self {
+        self.preference = preference;
+        self
     }
 
     /// With other candidate-generation parameters.
@@ -182,10 +195,12 @@ impl Pipeline {
         for &i in order.iter().take(groups.max(1)) {
             let t = Instant::now();
             let gate = self.models();
+            // Only the best candidate has a topology (the ranker's head speaks for it).
+            let topology = (i == ranking.best).then_some(ranking.topology);
+            let opts = JoinOptions { topology, ..*opts };
             let mut goal =
-                self.goal_for(observation, &people, &candidates[i], &instruction.embedding, opts, timing, gate)?;
+                self.goal_for(observation, &people, &candidates[i], &instruction.embedding, &opts, timing, gate)?;
             if i == ranking.best {
-                goal.topology = Some(ranking.topology);
                 goal.topology_probs = Some(ranking.topology_probs);
                 goal.grounding = Some(grounding);
                 if grounding.status == GroundingStatus::NoGroupFits {
@@ -301,8 +316,17 @@ impl Pipeline {
             robot_radius: observation.robot_radius,
             text,
         };
-        let map = self.goal.predict(&input)?;
+        let mut map = self.goal.predict(&input)?;
+        if let Some(p) = self.preference.as_ref().filter(|_| Preference::applies(opts.topology)) {
+            map = p.apply(&members, &others, &map)?;
+        }
         drop(gate);
+        // With a topology, the rules pick the cells poses may come from (the map itself
+        // stays the model's): a mode between two people of a queue is never returned.
+        let judge = opts.topology.and_then(|t| runtime_judge(t, &input));
+        if let Some(judge) = &judge {
+            map = map.restricted_to_rules(judge);
+        }
         // Every pose is checked against the obstacle shapes and people themselves, not
         // only the map's raster: one that grazes is moved to free space or dropped.
         let clearance = Clearance::of(&input);
@@ -311,10 +335,15 @@ impl Pipeline {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
         let mut samples = clearance.samples(&map, map.sample(opts.samples, &mut rng), &modes);
         samples.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+        if let Some(judge) = &judge {
+            for p in modes.iter_mut().chain(samples.iter_mut()) {
+                p.check = PoseCheck::of(&judge.judge(&p.pose));
+            }
+        }
         timing.goal = ms(t);
         Ok(JoinGoal {
             group: group.to_vec(),
-            topology: None,
+            topology: opts.topology,
             topology_probs: None,
             hypotheses: Vec::new(),
             map,
@@ -324,6 +353,25 @@ impl Pipeline {
             grounding: None,
         })
     }
+}
+
+/// The rules of a group as the pipeline sees it: a queue's line order from the members'
+/// positions and facings ([`groupjoin_social::group::line_order`]), an audience's focal
+/// point where their sight lines meet (or ahead of them, [`groupjoin_social::group::focal_or_ahead`]).
+/// `None` when the rules cannot be built (a queue or an audience of unknown facings).
+fn runtime_judge(topology: groupjoin_scene::Topology, input: &GoalInput<'_>) -> Option<groupjoin_social::Judge> {
+    use groupjoin_social::group::{focal_or_ahead, line_order};
+    let members = match topology {
+        groupjoin_scene::Topology::Queue => line_order(input.members)?,
+        _ => input.members.to_vec(),
+    };
+    let mut group = groupjoin_social::Group::new(topology, members);
+    group.focal = (topology == groupjoin_scene::Topology::Audience).then(|| focal_or_ahead(input.members)).flatten();
+    let ctx = groupjoin_social::JoinContext::new(group)
+        .with_others(input.others.to_vec())
+        .with_obstacles(input.obstacles.to_vec())
+        .with_robot_radius(input.robot_radius);
+    groupjoin_social::Judge::new(&ctx).ok()
 }
 
 /// Everyone placed and checked, in id order: the answer does not depend on the order in

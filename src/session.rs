@@ -246,7 +246,7 @@ impl<'p> JoinSession<'p> {
             pipeline,
             instruction,
             config,
-            options: JoinOptions { modes: config.top_k.max(1), samples: 0, seed: 0 },
+            options: JoinOptions { modes: config.top_k.max(1), samples: 0, ..JoinOptions::default() },
             known_group: None,
             rule: OnlineRule::new(&config),
             topology: None,

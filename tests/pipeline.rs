@@ -51,15 +51,43 @@ fn the_instruction_decides_which_group() {
 fn join_group_uses_the_given_members() {
     let p = pipeline();
     let (obs, text) = load("queue_coffee");
-    let goal = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions { modes: 3, samples: 0, seed: 0 }).unwrap();
+    let goal = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions { modes: 3, samples: 0, ..JoinOptions::default() }).unwrap();
     assert_eq!(goal.group, vec![0, 1, 2, 3, 4]);
     assert!(goal.hypotheses.is_empty() && goal.topology.is_none());
-    assert_eq!(goal.modes.len(), 3);
+    // A third low-energy spot lies above the decoder's energy cut-off: not returned.
+    assert_eq!(goal.modes.len(), 2);
+    assert!(goal.modes.iter().all(|m| m.energy <= groupjoin::goal::ENERGY_CUTOFF));
     let best = goal.best().unwrap().pose;
     // The tail of the queue is at x = 2.2: joining means standing behind it.
     assert!(best.x < 2.2 && (best.y - 0.6).abs() < 0.6, "{best:?}");
     let r = goal.to_result("queue_coffee");
-    assert_eq!(r.poses.len(), 3, "no samples: the modes are the poses");
+    assert_eq!(r.poses.len(), 2, "no samples: the modes are the poses");
+}
+
+#[test]
+fn every_returned_pose_carries_its_check_and_none_lies_above_the_cut_off() {
+    let p = pipeline();
+    for name in ["queue_coffee", "conversation_fountain", "audience_stage", "two_groups"] {
+        let (obs, text) = load(name);
+        let goal = p.join_goal(&obs, &text).unwrap();
+        assert!(goal.found(), "{name}");
+        let best = goal.best().unwrap();
+        assert_eq!(best.check, PoseCheck::Valid, "{name}: the lowest mode is valid by the rules it was filtered by");
+        for pose in goal.modes.iter().chain(&goal.samples) {
+            assert_ne!(pose.check, PoseCheck::Unchecked, "{name}: the topology is known, so every pose is checked");
+            let cell = goal.map.frame().world_to_cell(&pose.pose.position()).unwrap();
+            let raw = goal.map.raw_energies()[cell.1 * goal.map.frame().size + cell.0];
+            assert!(raw <= groupjoin::goal::ENERGY_CUTOFF + 0.05, "{name}: a pose at decoder energy {raw}");
+        }
+    }
+    // The oracle entry point checks only against a topology it is told.
+    let (obs, text) = load("queue_coffee");
+    let told = JoinOptions { topology: Some(Topology::Queue), ..JoinOptions::default() };
+    let checked = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &told).unwrap();
+    assert!(checked.modes.iter().all(|m| m.check != PoseCheck::Unchecked));
+    assert_eq!(checked.topology, Some(Topology::Queue));
+    let unchecked = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions::default()).unwrap();
+    assert!(unchecked.modes.iter().all(|m| m.check == PoseCheck::Unchecked));
 }
 
 #[test]

@@ -156,7 +156,12 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
 }
 
 fn goal_predictor(weights: &WeightDirs) -> anyhow::Result<GoalPredictor> {
-    Ok(GoalPredictor { model: GoalModel::from_dir(weights.goal())?, text: TextEncoder::from_dir(weights.text())? })
+    Ok(GoalPredictor {
+        model: GoalModel::from_dir(weights.goal())?,
+        text: TextEncoder::from_dir(weights.text())?,
+        preference: weights.preference()?,
+        rule_filter: false,
+    })
 }
 
 fn eval_poses(
@@ -182,22 +187,13 @@ fn eval_poses(
     }
     for name in methods {
         if name == "model" {
-            let goal = goal_predictor(weights)?;
-            let bar = groupjoin_nn::train::progress_bar(2 * scenes.len() as u64, "scenes");
-            let report = score(&scenes, samples, |s| {
-                bar.inc(1);
-                goal.poses(s, samples, true, seed).unwrap_or_default()
-            })?;
-            bar.suspend(|| {
-                print!("{}", markdown("model", &report.rows));
-                eprintln!("model: rules broken by the first sample: {:?}", report.broken);
-            });
-            let modes = score(&scenes, 1, |s| {
-                bar.inc(1);
-                goal.poses(s, 1, false, seed).unwrap_or_default()
-            })?;
-            bar.finish_and_clear();
-            print!("{}", markdown("model (lowest-energy mode)", &modes.rows));
+            // The model's raw poses first, then filtered by the truth's rules as the
+            // pipeline filters by the rules it infers.
+            let mut goal = goal_predictor(weights)?;
+            for (filter, label) in [(false, "model"), (true, "model, rule-filtered")] {
+                goal.rule_filter = filter;
+                model_rows(&goal, &scenes, samples, seed, label)?;
+            }
             continue;
         }
         let b = baseline(name, &weights.regression())?;
@@ -206,6 +202,25 @@ fn eval_poses(
         eprintln!("{name}: rules broken by the first pose: {:?}", report.broken);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn model_rows(goal: &GoalPredictor, scenes: &[Scene], samples: usize, seed: u64, label: &str) -> anyhow::Result<()> {
+    let bar = groupjoin_nn::train::progress_bar(2 * scenes.len() as u64, label);
+    let report = score(scenes, samples, |s| {
+        bar.inc(1);
+        goal.poses(s, samples, true, seed).unwrap_or_default()
+    })?;
+    bar.suspend(|| {
+        print!("{}", markdown(label, &report.rows));
+        eprintln!("{label}: rules broken by the first sample: {:?}", report.broken);
+    });
+    let modes = score(scenes, 1, |s| {
+        bar.inc(1);
+        goal.poses(s, 1, false, seed).unwrap_or_default()
+    })?;
+    bar.finish_and_clear();
+    print!("{}", markdown(&format!("{label} (lowest-energy mode)"), &modes.rows));
+    Ok(())
 }
 
 const LOO_HEADER: &str = "| dataset | method | scenes | position % | orientation % | pose % | median to real (m) | within 0.5 m | best of top 3 (m) |\n|---|---|---|---|---|---|---|---|---|\n";

@@ -107,8 +107,15 @@ fn join_one(args: &JoinArgs, predictor: &Predictor, path: &Path) -> Result<Strin
             let instruction = &loaded.scene.instruction;
             // Each scene samples from its own stream, so results do not depend on which
             // other scenes are in the same call.
-            let opts = JoinOptions { modes: 5, samples: args.samples, seed: args.seed ^ name_hash(&loaded.scene.name) };
+            let mut opts = JoinOptions {
+                modes: 5,
+                samples: args.samples,
+                seed: args.seed ^ name_hash(&loaded.scene.name),
+                ..JoinOptions::default()
+            };
             let goal = if args.oracle_group {
+                // The oracle knows the topology too: the poses are checked against it.
+                opts.topology = loaded.scene.truth.as_ref().map(|t| t.topology);
                 pipeline.join_group(&obs, instruction, &truth_group()?, &opts)
             } else {
                 pipeline.join_goal_with(&obs, instruction, &opts)

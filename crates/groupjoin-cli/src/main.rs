@@ -10,6 +10,7 @@ mod evaluate;
 mod grounding;
 mod join;
 mod navigate;
+mod preference;
 mod train;
 
 use std::path::{Path, PathBuf};
@@ -91,6 +92,13 @@ struct WeightDirs {
     /// The text encoder's weights [default: WEIGHTS/text-encoder].
     #[arg(long)]
     text: Option<PathBuf>,
+    /// The joiners' preference added to conversations' energy maps [default:
+    /// WEIGHTS/preference].
+    #[arg(long)]
+    preference: Option<PathBuf>,
+    /// The goal decoder alone, without the learnt preference.
+    #[arg(long, conflicts_with = "preference")]
+    no_preference: bool,
 }
 
 /// A model folder: the flag's value, else `sub` under the weights directory.
@@ -110,6 +118,16 @@ impl WeightDirs {
     }
     fn text(&self) -> PathBuf {
         weights_or(self.text.as_deref(), "text-encoder")
+    }
+    /// The preference: `None` with `--no-preference`, else the flag's folder or the
+    /// shipped one.
+    fn preference(&self) -> anyhow::Result<Option<groupjoin::goal::Preference>> {
+        if self.no_preference {
+            return Ok(None);
+        }
+        let dir = weights_or(self.preference.as_deref(), "preference");
+        let loaded = groupjoin::goal::Preference::from_dir(&dir);
+        Ok(Some(loaded.with_context(|| format!("loading the joiners' preference from {}", dir.display()))?))
     }
 }
 

@@ -47,7 +47,8 @@ pub(crate) fn pipeline(w: &WeightDirs) -> anyhow::Result<Pipeline> {
             .with_context(|| format!("loading the ranker from {}", w.ranker().display()))?,
         groupjoin::goal::GoalModel::from_dir(w.goal())
             .with_context(|| format!("loading the goal decoder from {}", w.goal().display()))?,
-    ))
+    )
+    .with_preference(w.preference()?))
 }
 
 pub(crate) fn navigate_cmd(args: &NavigateArgs) -> anyhow::Result<ExitCode> {

@@ -32,6 +32,11 @@ pub(crate) enum TrainCommand {
     /// on test scenes (as simulated, robot facing away, target removed) and write
     /// calibration.json beside the ranker's weights.
     Calibration(crate::calibrate::CalibrationArgs),
+    /// Learn where real people join a conversation (the F-formation recordings, one
+    /// member left out): an energy term added to the goal decoder's conversation maps.
+    /// Reports the cross-dataset hold-out (trained without each dataset, tested on it),
+    /// then trains on all of them and writes the weights to --out.
+    Preference(crate::preference::TrainPreferenceArgs),
     /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
     /// training set) and write its weights.
     Regression {
@@ -50,7 +55,7 @@ pub(crate) enum TrainCommand {
 /// What every training run shares; the defaults are each model's.
 #[derive(clap::Args, Debug)]
 pub(crate) struct RunArgs {
-    /// Epochs [default: goal 12, ranker 8].
+    /// Epochs [default: goal 12, ranker 8, preference 20].
     #[arg(long)]
     epochs: Option<usize>,
     /// Mini-batch size, samples or scenes [default: goal 32, ranker 16].
@@ -62,27 +67,27 @@ pub(crate) struct RunArgs {
     /// Run directory for checkpoints and the log [default: runs/goal or runs/ranker].
     #[arg(long)]
     run: Option<PathBuf>,
-    /// Where the final weights go [default: WEIGHTS/goal or WEIGHTS/ranker].
+    /// Where the final weights go [default: WEIGHTS/goal, WEIGHTS/ranker or WEIGHTS/preference].
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// The text encoder [default: WEIGHTS/text-encoder].
     #[arg(long)]
     text: Option<PathBuf>,
 }
 
 /// A model's defaults for [`RunArgs`].
-struct RunDefaults {
-    epochs: usize,
-    batch: usize,
-    lr: f64,
-    run: &'static str,
+pub(crate) struct RunDefaults {
+    pub(crate) epochs: usize,
+    pub(crate) batch: usize,
+    pub(crate) lr: f64,
+    pub(crate) run: &'static str,
 }
 
 const GOAL_RUN: RunDefaults = RunDefaults { epochs: 12, batch: 32, lr: 2e-3, run: "runs/goal" };
 const RANKER_RUN: RunDefaults = RunDefaults { epochs: 8, batch: 16, lr: 1e-3, run: "runs/ranker" };
 
 impl RunArgs {
-    fn options(&self, seed: u64, d: &RunDefaults) -> TrainOptions {
+    pub(crate) fn options(&self, seed: u64, d: &RunDefaults) -> TrainOptions {
         TrainOptions {
             epochs: self.epochs.unwrap_or(d.epochs),
             batch_size: self.batch.unwrap_or(d.batch),
@@ -91,7 +96,7 @@ impl RunArgs {
             ..TrainOptions::new(self.run.clone().unwrap_or_else(|| PathBuf::from(d.run)))
         }
     }
-    fn text(&self) -> PathBuf {
+    pub(crate) fn text(&self) -> PathBuf {
         weights_or(self.text.as_deref(), "text-encoder")
     }
 }
@@ -146,13 +151,14 @@ pub(crate) fn run(command: TrainCommand) -> anyhow::Result<ExitCode> {
         TrainCommand::Goal(args) => train_goal(&args),
         TrainCommand::Ranker(args) => train_ranker(&args),
         TrainCommand::Calibration(args) => crate::calibrate::calibrate(&args),
+        TrainCommand::Preference(args) => crate::preference::train_preference(&args),
         TrainCommand::Regression { data, out, ridge } => {
             train_regression(&data, &weights_or(out.as_deref(), "regression"), ridge)
         }
     }
 }
 
-fn report(history: &[EpochRecord], t0: std::time::Instant, figure: &str, out: &Path) {
+pub(crate) fn report(history: &[EpochRecord], t0: std::time::Instant, figure: &str, out: &Path) {
     let last = history.last();
     eprintln!(
         "trained {} epochs in {:.1} min; last loss {:.4}, {figure} {:.4}; wrote {}",

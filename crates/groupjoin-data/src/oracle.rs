@@ -4,7 +4,8 @@
 
 use groupjoin_geometry::Pose2;
 use groupjoin_goal::regression::Regression;
-use groupjoin_goal::{EnergyMap, GoalInput, GoalModel};
+use groupjoin_goal::clearance::Clearance;
+use groupjoin_goal::{EnergyMap, GoalInput, GoalModel, Preference};
 use groupjoin_scene::Scene;
 use groupjoin_text::TextEncoder;
 use rand::SeedableRng;
@@ -40,13 +41,19 @@ impl Baseline {
 
 /// The trained goal decoder as an oracle-group predictor: the scene's truth group, the
 /// instruction embedded by the text encoder, `k` poses sampled from the energy map (or
-/// its `k` lowest modes).
+/// its `k` lowest modes), each through the exact clearance check as the pipeline does.
 #[derive(Debug)]
 pub struct GoalPredictor {
     /// The goal decoder.
     pub model: GoalModel,
     /// The text encoder.
     pub text: TextEncoder,
+    /// The learnt joiners' preference, added to conversations' maps when given.
+    pub preference: Option<Preference>,
+    /// Whether poses come only from cells the truth's rules accept
+    /// ([`EnergyMap::restricted_to_rules`]), as the pipeline restricts them by the rules
+    /// it infers; false scores the model's raw poses.
+    pub rule_filter: bool,
 }
 
 impl GoalPredictor {
@@ -57,7 +64,13 @@ impl GoalPredictor {
     pub fn map(&self, scene: &Scene) -> Result<EnergyMap> {
         let ctx = scene.join_context()?;
         let text = self.text.embed(&scene.instruction)?;
-        Ok(self.model.predict(&GoalInput::from_context(&ctx, &text))?)
+        let map = self.model.predict(&GoalInput::from_context(&ctx, &text))?;
+        match &self.preference {
+            Some(p) if Preference::applies(Some(ctx.group.topology)) => {
+                Ok(p.apply(&ctx.group.members, &ctx.others, &map)?)
+            }
+            _ => Ok(map),
+        }
     }
 
     /// `k` sampled poses (seeded per scene from `seed` and the scene's name), or the `k`
@@ -66,12 +79,19 @@ impl GoalPredictor {
     /// # Errors
     /// As [`GoalPredictor::map`].
     pub fn poses(&self, scene: &Scene, k: usize, samples: bool, seed: u64) -> Result<Vec<Pose2>> {
-        let map = self.map(scene)?;
+        let mut map = self.map(scene)?;
+        if self.rule_filter {
+            map = map.restricted_to_rules(&scene.judge()?);
+        }
+        let ctx = scene.join_context()?;
+        let text = [0.0f32; 0];
+        let clearance = Clearance::of(&GoalInput::from_context(&ctx, &text));
+        let modes = clearance.modes(&map, map.modes(k));
         let poses = if samples {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ name_hash(&scene.name));
-            map.sample(k, &mut rng)
+            clearance.samples(&map, map.sample(k, &mut rng), &modes)
         } else {
-            map.modes(k)
+            modes
         };
         Ok(poses.into_iter().map(|p| p.pose).collect())
     }

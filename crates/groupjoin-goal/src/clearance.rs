@@ -58,12 +58,12 @@ impl<'a> Clearance<'a> {
                 let i = iy * frame.size + ix;
                 let c = frame.cell_center(ix, iy);
                 let d = (c - p).norm();
-                if d <= MAX_SHIFT && map.is_free(i) && self.is_free(&c) && best.is_none_or(|b| d < b.0) {
+                if d <= MAX_SHIFT && map.is_candidate(i) && self.is_free(&c) && best.is_none_or(|b| d < b.0) {
                     best = Some((d, i, c));
                 }
             }
         }
-        best.map(|(_, i, c)| ScoredPose { pose: Pose2::new(c.x, c.y, map.heading(i)), energy: map.energies()[i] })
+        best.map(|(_, i, c)| ScoredPose::new(Pose2::new(c.x, c.y, map.heading(i)), map.energies()[i]))
     }
 
     /// Modes that pass: each one fixed or dropped ([`Clearance::fix`]).
@@ -87,11 +87,11 @@ mod tests {
     use groupjoin_social::rules::PERSON_CLEARANCE;
 
     /// A 64 x 64 map of 0.1 m cells around the origin, every cell free, the energy lowest
-    /// at `low`.
+    /// at `low` and below the cut-off within 2 m of it.
     fn map_low_at(low: Point2) -> EnergyMap {
         let frame = MapFrame { pose: Pose2::identity(), scale: 1.0, half: 3.2, size: 64 };
         let n = frame.len();
-        let energy = (0..n).map(|i| (frame.cell_center(i % 64, i / 64) - low).norm() as f32).collect();
+        let energy = (0..n).map(|i| (frame.cell_center(i % 64, i / 64) - low).norm() as f32 - 2.0).collect();
         EnergyMap::new(frame, energy, vec![1.0; n], vec![0.0; n], vec![true; n], 0.05)
     }
 
@@ -99,7 +99,7 @@ mod tests {
         let input = GoalInput { members: people, others: &[], obstacles, robot_radius: 0.3, text: &[] };
         let clearance = Clearance::of(&input);
         let map = map_low_at(pose);
-        clearance.fix(&map, &ScoredPose { pose: Pose2::new(pose.x, pose.y, 0.0), energy: -1.0 })
+        clearance.fix(&map, &ScoredPose::new(Pose2::new(pose.x, pose.y, 0.0), -1.0))
     }
 
     #[test]
@@ -134,5 +134,18 @@ mod tests {
         // Inside a large obstacle nothing free is within reach: dropped.
         let big = [Obstacle::circle(Point2::new(0.0, 0.0), 1.5).expect("circle")];
         assert!(check(&big, &[], Point2::new(0.1, 0.0)).is_none());
+    }
+
+    #[test]
+    fn a_free_cell_above_the_energy_cut_off_is_no_place_to_move_to() {
+        // Every cell free and clear, but the decoder predicts them all invalid.
+        let frame = MapFrame { pose: Pose2::identity(), scale: 1.0, half: 3.2, size: 64 };
+        let n = frame.len();
+        let map = EnergyMap::new(frame, vec![0.5; n], vec![1.0; n], vec![0.0; n], vec![true; n], 0.05);
+        assert!(map.modes(5).is_empty() && map.sample(3, &mut rand::rng()).is_empty());
+        let person = [Person::new(0, Point2::new(0.0, 0.0), None)];
+        let input = GoalInput { members: &person, others: &[], obstacles: &[], robot_radius: 0.3, text: &[] };
+        let moved = Clearance::of(&input).fix(&map, &ScoredPose::new(Pose2::new(0.3, 0.0, 0.0), 0.5));
+        assert!(moved.is_none(), "{moved:?}");
     }
 }

@@ -8,13 +8,69 @@ use rand::{Rng, RngExt};
 
 use crate::frame::MapFrame;
 
-/// A joining pose with its energy.
+/// The energy cut-off of returned poses: a cell whose decoder energy lies above it is
+/// never a mode or a sample. The decoder's target is 0 on the edge of the region the
+/// rules accept, negative inside and positive outside (`groupjoin-data`'s `goal`
+/// module), so a pose above the cut-off is one the decoder itself predicts breaks a
+/// rule, such as a mode between two people of a queue. The value is measured on the
+/// simulated validation scenes (see `weights/goal/PROVENANCE.md`).
+pub const ENERGY_CUTOFF: f32 = 0.0;
+
+/// A joining pose with its energy and its check against the social rules.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScoredPose {
     /// The pose in the world frame.
     pub pose: Pose2,
     /// The map's energy there (lower is better).
     pub energy: f32,
+    /// What the validity rules say of it ([`PoseCheck::Unchecked`] until a caller that
+    /// knows the group's topology judges it).
+    #[serde(default)]
+    pub check: PoseCheck,
+}
+
+impl ScoredPose {
+    /// An unchecked pose.
+    pub fn new(pose: Pose2, energy: f32) -> Self {
+        Self { pose, energy, check: PoseCheck::Unchecked }
+    }
+}
+
+/// A returned pose's check against the social rules of its group
+/// ([`groupjoin_social::Judge`]): serialised as `{"status": "valid"}`, `{"status":
+/// "unchecked"}` or `{"status": "breaks", "rule": "heading"}`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", tag = "status", content = "rule")]
+pub enum PoseCheck {
+    /// Not judged: the topology is unknown, or the rules cannot be built (an audience
+    /// without a focal point the members' facings agree on).
+    #[default]
+    Unchecked,
+    /// Valid by every rule.
+    Valid,
+    /// Breaks this rule (the first one broken, in [`groupjoin_social::Rule`]'s order).
+    Breaks(groupjoin_social::Rule),
+}
+
+impl PoseCheck {
+    /// The check of a verdict.
+    pub fn of(verdict: &groupjoin_social::Verdict) -> Self {
+        verdict.broken.first().map_or(Self::Valid, |r| Self::Breaks(*r))
+    }
+
+    /// `"valid"`, `"unchecked"`, or the broken rule's name ([`groupjoin_social::Rule::as_str`]).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Unchecked => "unchecked",
+            Self::Valid => "valid",
+            Self::Breaks(rule) => rule.as_str(),
+        }
+    }
+
+    /// True for [`PoseCheck::Valid`].
+    pub fn is_valid(&self) -> bool {
+        *self == Self::Valid
+    }
 }
 
 /// The channels of an [`EnergyMap`] as 2-D arrays: element `(iy, ix)` is cell `(ix, iy)`
@@ -33,7 +89,10 @@ pub struct MapChannels {
 }
 
 /// An energy map with its heading field, restricted to free space. It serialises as its
-/// frame and row-major channels (`energy`, `cos`, `sin`, `free`) and the temperature.
+/// frame and row-major channels (`energy`, `cos`, `sin`, `free`), the temperature and,
+/// when a learnt term was added to the decoder's energy
+/// ([`crate::preference::Preference::apply`]), the decoder's own energy as
+/// `decoder_energy`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EnergyMap {
     frame: MapFrame,
@@ -42,6 +101,10 @@ pub struct EnergyMap {
     sin: Vec<f32>,
     free: Vec<bool>,
     temperature: f64,
+    #[serde(rename = "decoder_energy", skip_serializing_if = "Option::is_none")]
+    raw: Option<Vec<f32>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    allowed: Option<Vec<bool>>,
 }
 
 impl EnergyMap {
@@ -54,7 +117,72 @@ impl EnergyMap {
         free: Vec<bool>,
         temperature: f64,
     ) -> Self {
-        Self { frame, energy, cos, sin, free, temperature }
+        Self { frame, energy, cos, sin, free, temperature, raw: None, allowed: None }
+    }
+
+    /// The same map with another energy per cell (the decoder's energy plus a learnt
+    /// term); the decoder's own stays [`Self::raw_energies`], which the cut-off reads.
+    pub fn with_energy(&self, energy: Vec<f32>) -> Self {
+        assert_eq!(energy.len(), self.energy.len(), "one energy per cell");
+        let raw = Some(self.raw_energies().to_vec());
+        Self { energy, raw, ..self.clone() }
+    }
+
+    /// The same map with its returned poses restricted to the cells where `allowed` is
+    /// true (the cells whose centre the validity rules accept, for a caller that knows
+    /// them), or `None` when that leaves no candidate cell. It serialises as `allowed`.
+    pub fn restricted(&self, allowed: Vec<bool>) -> Option<Self> {
+        assert_eq!(allowed.len(), self.energy.len(), "one flag per cell");
+        let map = Self { allowed: Some(allowed), ..self.clone() };
+        (0..map.energy.len()).any(|i| map.is_candidate(i)).then_some(map)
+    }
+
+    /// [`Self::restricted`] to the cells whose centre `judge` accepts as a position (with
+    /// the heading its rules ask for there), or the map as it is when no candidate cell
+    /// is left: a pose then still comes back, and its check says which rule it breaks.
+    pub fn restricted_to_rules(&self, judge: &groupjoin_social::Judge) -> Self {
+        let allowed = (0..self.energy.len())
+            .map(|i| {
+                let p = self.frame.cell_center(i % self.frame.size, i / self.frame.size);
+                self.free[i] && judge.judge(&Pose2::new(p.x, p.y, judge.target_heading(&p))).position()
+            })
+            .collect();
+        self.restricted(allowed).unwrap_or_else(|| self.clone())
+    }
+
+    /// The sampling temperature `T` of `exp(-E / T)`.
+    pub fn temperature(&self) -> f64 {
+        self.temperature
+    }
+
+    /// The decoder's own energy per cell (the same as [`Self::energies`] unless a learnt
+    /// term was added).
+    pub fn raw_energies(&self) -> &[f32] {
+        self.raw.as_deref().unwrap_or(&self.energy)
+    }
+
+    /// Whether cell `i` may give a returned pose: free, its decoder energy at most
+    /// [`ENERGY_CUTOFF`], and allowed by a restriction if one was set
+    /// ([`Self::restricted`]).
+    pub fn is_candidate(&self, i: usize) -> bool {
+        self.free[i] && self.raw_energies()[i] <= ENERGY_CUTOFF && self.allowed.as_ref().is_none_or(|a| a[i])
+    }
+
+    /// `ln p` of the map's distribution at a world point, per square metre: `p(cell) ~
+    /// exp(-E / T)` over the free cells, spread uniformly over the cell. `None` off the
+    /// map or on a blocked cell (where the density is 0).
+    pub fn log_density(&self, p: &Point2) -> Option<f64> {
+        let (ix, iy) = self.frame.world_to_cell(p)?;
+        let i = iy * self.frame.size + ix;
+        if !self.free[i] {
+            return None;
+        }
+        let t = self.temperature.max(1e-6);
+        let logits: Vec<f64> =
+            (0..self.energy.len()).filter(|&j| self.free[j]).map(|j| -f64::from(self.energy[j]) / t).collect();
+        let max = logits.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lse = max + logits.iter().map(|l| (l - max).exp()).sum::<f64>().ln();
+        Some(-f64::from(self.energy[i]) / t - lse - 2.0 * self.frame.cell_metres().ln())
     }
 
     /// Where the map lies.
@@ -97,7 +225,8 @@ impl EnergyMap {
 
     /// Up to `k` distinct low-energy poses, lowest first: local minima of the free cells,
     /// non-maximum suppressed within `0.5 m`, refined to sub-cell precision by a parabola
-    /// through each axis' neighbours.
+    /// through each axis' neighbours. Minima above the cut-off ([`Self::is_candidate`])
+    /// are not returned.
     pub fn modes(&self, k: usize) -> Vec<ScoredPose> {
         let s = self.frame.size;
         let at = |ix: isize, iy: isize| -> Option<f32> {
@@ -110,6 +239,9 @@ impl EnergyMap {
         for iy in 0..s as isize {
             for ix in 0..s as isize {
                 let Some(e) = at(ix, iy) else { continue };
+                if !self.is_candidate(iy as usize * s + ix as usize) {
+                    continue;
+                }
                 let is_min = (-1..=1)
                     .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
                     .filter(|&d| d != (0, 0))
@@ -140,16 +272,18 @@ impl EnergyMap {
             if out.iter().any(|m| (m.pose.position() - p).norm() < suppress) {
                 continue;
             }
-            out.push(ScoredPose { pose: Pose2::new(p.x, p.y, self.heading(i)), energy: e });
+            out.push(ScoredPose::new(Pose2::new(p.x, p.y, self.heading(i)), e));
         }
         out
     }
 
-    /// `k` poses drawn from the map's distribution restricted to free space,
-    /// `p(cell) ~ exp(-(E - E_min) / T)`, each placed uniformly within its cell; repeats
-    /// are possible. Empty when no cell is free.
+    /// `k` poses drawn from the map's distribution restricted to the candidate cells
+    /// (free, below the cut-off, allowed), `p(cell) ~ exp(-(E - E_min) / T)`, each placed
+    /// uniformly within its cell (at its centre on a [`Self::restricted`] map, where the
+    /// centre is what was allowed); repeats are possible. Empty when no cell is a
+    /// candidate.
     pub fn sample<R: Rng + ?Sized>(&self, k: usize, rng: &mut R) -> Vec<ScoredPose> {
-        let free: Vec<usize> = (0..self.energy.len()).filter(|&i| self.free[i]).collect();
+        let free: Vec<usize> = (0..self.energy.len()).filter(|&i| self.is_candidate(i)).collect();
         let Some(emin) = free.iter().map(|&i| self.energy[i]).min_by(f32::total_cmp) else {
             return Vec::new();
         };
@@ -166,10 +300,15 @@ impl EnergyMap {
                 let u = rng.random_range(0.0..total);
                 let j = cumulative.partition_point(|&c| c < u).min(free.len() - 1);
                 let i = free[j];
-                let cx = (i % s) as f64 + rng.random_range(0.0..1.0);
-                let cy = (i / s) as f64 + rng.random_range(0.0..1.0);
+                // A restricted map's cells were accepted at their centre: samples stay there.
+                let (jx, jy) = if self.allowed.is_some() {
+                    (0.5, 0.5)
+                } else {
+                    (rng.random_range(0.0..1.0), rng.random_range(0.0..1.0))
+                };
+                let (cx, cy) = ((i % s) as f64 + jx, (i / s) as f64 + jy);
                 let p = self.frame.continuous_to_world(cx, cy);
-                ScoredPose { pose: Pose2::new(p.x, p.y, self.heading(i)), energy: self.energy[i] }
+                ScoredPose::new(Pose2::new(p.x, p.y, self.heading(i)), self.energy[i])
             })
             .collect()
     }

@@ -38,6 +38,7 @@ pub mod energy;
 pub mod features;
 pub mod frame;
 pub mod model;
+pub mod preference;
 pub mod regression;
 pub mod train;
 
@@ -45,10 +46,11 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Tensor};
 
-pub use energy::{EnergyMap, MapChannels, ScoredPose};
+pub use energy::{ENERGY_CUTOFF, EnergyMap, MapChannels, PoseCheck, ScoredPose};
 pub use features::{Features, GoalInput};
 pub use frame::MapFrame;
 pub use model::{Config, Model};
+pub use preference::Preference;
 
 /// Everything that can go wrong loading, running or training the goal decoder.
 #[derive(Debug, thiserror::Error)]
@@ -86,6 +88,14 @@ pub enum GoalError {
         file: PathBuf,
         /// The tensor or field at fault.
         field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The preference network's configuration is not one it can be built from.
+    #[error("preference config: {field}: {reason}")]
+    Preference {
+        /// The field at fault.
+        field: &'static str,
         /// What is wrong.
         reason: String,
     },

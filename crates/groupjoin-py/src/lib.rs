@@ -256,7 +256,7 @@ impl PyPipeline {
             LoadedScene::load(&path).map_err(|e| PyValueError::new_err(e.to_string()))?
         };
         let observation = Observation::from_scene(&loaded);
-        let opts = JoinOptions { modes: 5, samples, seed };
+        let opts = JoinOptions { modes: 5, samples, seed, ..JoinOptions::default() };
         let inner = Arc::clone(&self.inner);
         let text = loaded.scene.instruction.clone();
         let goal = py.detach(move || inner.join_goal_with(&observation, &text, &opts)).map_err(to_py)?;
@@ -283,7 +283,7 @@ impl PyPipeline {
         robot_radius: f64,
     ) -> PyResult<PyJoinGoal> {
         let observation = observation_from(&people, ids, robot, obstacles, landmarks, robot_radius)?;
-        let opts = JoinOptions { modes: 5, samples, seed };
+        let opts = JoinOptions { modes: 5, samples, seed, ..JoinOptions::default() };
         let inner = Arc::clone(&self.inner);
         let goal = py.detach(|| inner.join_goal_with(&observation, instruction, &opts)).map_err(to_py)?;
         Ok(PyJoinGoal { goal, scene: String::new(), observation, instruction: instruction.to_owned() })
@@ -329,6 +329,15 @@ impl PyJoinGoal {
             return Ok(PyArray2::zeros(py, [0, 4], false));
         }
         Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// Each pose's check against its topology's rules, in the order of `poses`:
+    /// `"valid"`, the name of the rule it breaks (`"heading"`, `"occluded"`, ...), or
+    /// `"unchecked"` when the topology is unknown.
+    #[getter]
+    fn checks(&self) -> Vec<&'static str> {
+        let poses = if self.goal.samples.is_empty() { &self.goal.modes } else { &self.goal.samples };
+        poses.iter().map(|p| p.check.as_str()).collect()
     }
 
     /// The energy map as a 2-D array: element `[iy, ix]` is cell `(ix, iy)` of the map's

@@ -45,6 +45,34 @@ pub fn group_pose(members: &[Person]) -> Pose2 {
     Pose2::new(c.x, c.y, yaw)
 }
 
+/// A queue's members in line order, head first, when only their positions and facings
+/// are known (a candidate group comes in id order): the head is the member farthest
+/// along the members' mean facing, then each next member is the nearest of those left,
+/// which follows curved, L-shaped and zig-zag lines. `None` without a mean facing (none
+/// known, or they cancel out): then nothing says which end is the head.
+pub fn line_order(members: &[Person]) -> Option<Vec<Person>> {
+    let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum();
+    if members.len() < 2 {
+        return Some(members.to_vec()).filter(|_| mean.norm() > 0.0);
+    }
+    if mean.norm() < 0.3 * members.len() as f64 {
+        return None;
+    }
+    let mut left: Vec<Person> = members.to_vec();
+    let head = (0..left.len())
+        .max_by(|&a, &b| mean.dot(&left[a].position.coords).total_cmp(&mean.dot(&left[b].position.coords)))
+        .expect("at least two members");
+    let mut out = vec![left.swap_remove(head)];
+    while !left.is_empty() {
+        let last = out.last().expect("the head").position;
+        let next = (0..left.len())
+            .min_by(|&a, &b| (left[a].position - last).norm().total_cmp(&(left[b].position - last).norm()))
+            .expect("someone left");
+        out.push(left.swap_remove(next));
+    }
+    Some(out)
+}
+
 /// The least-squares meeting point of the members' lines of sight: an audience's focal
 /// point when nobody says where the stage is. `None` when the sight lines are (nearly)
 /// parallel, fewer than two facings are known, or the point lies behind most viewers.
@@ -69,6 +97,17 @@ pub fn estimate_focal(members: &[Person]) -> Option<Point2> {
     (ahead * 2 > n).then_some(f)
 }
 
+/// An audience's focal point from its members alone: where their sight lines meet
+/// ([`estimate_focal`]), or, when they are parallel, a point 3 m ahead of the centroid
+/// along the mean facing. `None` without any known facing.
+pub fn focal_or_ahead(members: &[Person]) -> Option<Point2> {
+    estimate_focal(members).or_else(|| {
+        let c = centroid(&members.iter().map(|m| m.position).collect::<Vec<_>>());
+        let mean: Vector2 = members.iter().filter_map(|m| m.yaw.map(facing)).sum();
+        mean.try_normalize(1e-9).map(|d| c + d * 3.0)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -80,6 +119,18 @@ mod tests {
         assert!((d.x - 1.0).abs() < 1e-12 && d.y.abs() < 1e-12);
         assert!(queue_direction(&q[..1]).is_none(), "a lone member of unknown facing");
         assert!(queue_direction(&[]).is_none());
+    }
+
+    #[test]
+    fn an_l_shaped_queue_in_id_order_is_put_in_line_order() {
+        // Head at (3, 0) facing +x; the line runs back to the origin, then turns down.
+        let spots = [(0.0, -1.6), (1.5, 0.0), (0.0, 0.0), (3.0, 0.0), (0.0, -0.8), (2.25, 0.0), (0.75, 0.0)];
+        let q: Vec<Person> =
+            spots.iter().enumerate().map(|(i, &(x, y))| Person::new(i as u32, Point2::new(x, y), Some(0.0))).collect();
+        let ids: Vec<u32> = line_order(&q).expect("facings known").iter().map(|p| p.id).collect();
+        assert_eq!(ids, vec![3, 5, 1, 6, 2, 4, 0]);
+        let unknown: Vec<Person> = q.iter().map(|p| Person::new(p.id, p.position, None)).collect();
+        assert_eq!(line_order(&unknown), None, "no facing: no head");
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! behind the last row, facing the focal point.
 //!
 //! It is given the members (a queue in line order) and the topology. An audience's focal
-//! point is estimated from the members' facings ([`estimate_focal`]) even when the context
+//! point is estimated from the members' facings ([`focal_or_ahead`](crate::group::focal_or_ahead)) even when the context
 //! knows it, as the paper's baseline was not told where the stage is. Free space (obstacles at the robot radius, 0.4 m from people) is
 //! a perception check it may use; the scoring rules of [`crate::rules`] are not consulted,
 //! so that it stays a baseline they can score.
@@ -13,9 +13,9 @@
 use std::f64::consts::PI;
 
 use groupjoin_geometry::Pose2;
-use groupjoin_geometry::math::{Vector2, angle_diff, facing, heading_of, normalize_angle};
+use groupjoin_geometry::math::{angle_diff, facing, heading_of, normalize_angle};
 
-use crate::group::{centroid, estimate_focal, mean_radius, queue_direction};
+use crate::group::{centroid, focal_or_ahead, mean_radius, queue_direction};
 use crate::{JoinContext, Topology};
 
 /// The handcrafted joining pose; `None` when no free pose is found.
@@ -85,11 +85,7 @@ fn handcrafted_conversation(ctx: &JoinContext) -> Option<Pose2> {
 
 fn handcrafted_audience(ctx: &JoinContext) -> Option<Pose2> {
     let c = centroid(&ctx.group.positions());
-    let focal = estimate_focal(&ctx.group.members).or_else(|| {
-        // Parallel sight lines: a point a few metres ahead of the mean facing.
-        let mean: Vector2 = ctx.group.members.iter().filter_map(|m| m.yaw.map(facing)).sum();
-        mean.try_normalize(1e-9).map(|d| c + d * 3.0)
-    })?;
+    let focal = focal_or_ahead(&ctx.group.members)?;
     let polar: Vec<(f64, f64)> = ctx
         .group
         .members

@@ -41,6 +41,8 @@ pub fn is_clear(
 
 /// Which rule a pose broke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[non_exhaustive]
 pub enum Rule {
     /// Inside an obstacle or closer than the robot radius to one.
@@ -61,6 +63,23 @@ pub enum Rule {
     BlocksView,
     /// Heading more than 30 degrees off.
     Heading,
+}
+
+impl Rule {
+    /// The rule's name in snake case, as it serialises (`"person_clearance"`).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Obstacle => "obstacle",
+            Self::PersonClearance => "person_clearance",
+            Self::Distance => "distance",
+            Self::NotBehind => "not_behind",
+            Self::InsideOSpace => "inside_o_space",
+            Self::Occluded => "occluded",
+            Self::InFront => "in_front",
+            Self::BlocksView => "blocks_view",
+            Self::Heading => "heading",
+        }
+    }
 }
 
 /// The judgement of one pose.

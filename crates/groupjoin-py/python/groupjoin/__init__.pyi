@@ -28,6 +28,10 @@ class JoinGoal:
     def poses(self) -> npt.NDArray[np.float64]:
         """(K, 4): x, y, yaw, energy per pose, lowest energy first."""
     @property
+    def checks(self) -> list[str]:
+        """Per pose of poses: "valid", the rule it breaks ("heading", "occluded", ...),
+        or "unchecked" when the topology is unknown."""
+    @property
     def energy_map(self) -> npt.NDArray[np.float32]:
         """(size, size): energy per cell [iy, ix], NaN outside free space."""
     @property
