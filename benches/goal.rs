@@ -1,11 +1,14 @@
 //! One goal-decoder prediction for a 20-person scene (criterion): features, forward pass,
-//! modes and ten samples. Run with `RAYON_NUM_THREADS=2 cargo bench --bench goal`.
+//! modes and ten samples; the joiners' preference and the restriction to the cells the
+//! rules accept, which the pipeline adds. Run with
+//! `RAYON_NUM_THREADS=2 cargo bench --bench goal`.
 
 use std::f64::consts::PI;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use groupjoin::geometry::{Obstacle, Person, math::Point2};
-use groupjoin::goal::{GoalInput, GoalModel};
+use groupjoin::goal::{GoalInput, GoalModel, Preference};
+use groupjoin::social::{Group, JoinContext, Judge, Topology};
 use rand::SeedableRng;
 
 fn bench(c: &mut Criterion) {
@@ -34,6 +37,17 @@ fn bench(c: &mut Criterion) {
     group.bench_function("modes(5) + sample(10)", |b| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         b.iter(|| (map.modes(5), map.sample(10, &mut rng)))
+    });
+    let preference = Preference::from_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/weights/preference")).unwrap();
+    group.bench_function("preference (features, network, smoothing)", |b| {
+        b.iter(|| preference.apply(&members, &others, std::hint::black_box(&map)).unwrap())
+    });
+    let ctx = JoinContext::new(Group::new(Topology::Conversation, members.clone()))
+        .with_others(others.clone())
+        .with_obstacles(obstacles.clone());
+    let judge = Judge::new(&ctx).unwrap();
+    group.bench_function("restricted to the cells the rules accept", |b| {
+        b.iter(|| map.restricted_to_rules(std::hint::black_box(&judge), false))
     });
     group.bench_function("features only", |b| b.iter(|| model.features(std::hint::black_box(&input)).unwrap()));
     group.bench_function("load the model", |b| {

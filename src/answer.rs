@@ -33,9 +33,10 @@ pub struct JoinOptions {
     /// Seed of the sampling (default: `0`).
     pub seed: u64,
     /// The group's topology for [`Pipeline::join_group`](crate::Pipeline::join_group)
-    /// (default: `None`; grounding sets the ranker's): with it, every returned pose
-    /// carries its check against that topology's rules, and a conversation's map gets the
-    /// joiners' preference.
+    /// (default: `None`; grounding sets the ranker's): with it, the rules of that topology
+    /// over the members in the order given (a queue's head first) are trusted, so poses
+    /// come from the cells they accept with the heading they ask for, every pose carries
+    /// its check, and a conversation's map gets the joiners' preference.
     pub topology: Option<Topology>,
 }
 
@@ -49,7 +50,8 @@ impl Default for JoinOptions {
 /// included; [`JoinGoal::to_result`] gives the smaller `groupjoin.result/1` record.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct JoinGoal {
-    /// The grounded group's member ids.
+    /// The grounded group's member ids: a queue's in line order, head first (inferred from
+    /// their positions and facings when grounded), others in id order.
     pub group: Vec<PersonId>,
     /// Its topology: the ranker's, or the caller's [`JoinOptions::topology`] for
     /// [`Pipeline::join_group`](crate::Pipeline::join_group).

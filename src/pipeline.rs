@@ -3,8 +3,18 @@
 //! addition), the GeoEncoder ranking against the instruction, and the goal decoder's
 //! energy-orientation map of joining poses.
 //!
-//! [`Pipeline::from_dir`] loads the three models once; [`Pipeline::join_goal`] answers
+//! [`Pipeline::from_dir`] loads the models once (text encoder, ranker, goal decoder and the
+//! joiners' preference); [`Pipeline::join_goal`] answers
 //! one [`Observation`] and instruction with a [`JoinGoal`].
+//!
+//! **Poses** (issue 13). A conversation's map gets the joiners' preference learnt on real
+//! recordings ([`groupjoin_goal::preference`]). With the topology known (the ranker's, or
+//! [`JoinOptions::topology`]), the rules are rebuilt from what is observed (a queue's
+//! line order and an audience's focal point from the members' facings) and the poses come
+//! only from the cells they accept, with the heading they ask for
+//! ([`groupjoin_goal::EnergyMap::restricted_to_rules`]); every pose carries its check. No
+//! pose comes from above the decoder's energy cut-off unless the rules found valid cells
+//! only there, and every pose passes the exact clearance check.
 //!
 //! **Threads.** A `Pipeline` is `Send + Sync`: share one across threads. The model passes
 //! (text encoder, ranker, goal decoder) already use every core through candle's CPU
@@ -40,7 +50,7 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// The three models, loaded once.
+/// The models, loaded once.
 #[derive(Debug)]
 pub struct Pipeline {
     text: TextEncoder,
@@ -197,9 +207,15 @@ impl Pipeline {
             let gate = self.models();
             // Only the best candidate has a topology (the ranker's head speaks for it).
             let topology = (i == ranking.best).then_some(ranking.topology);
-            let opts = JoinOptions { topology, ..*opts };
+            // A queue whose line order cannot be read (no facings) is not judged.
+            let (group, judged) = match line_ordered(&people, &candidates[i], topology) {
+                Some(group) => (group, topology),
+                None => (candidates[i].clone(), None),
+            };
+            let opts = JoinOptions { topology: judged, ..*opts };
             let mut goal =
-                self.goal_for(observation, &people, &candidates[i], &instruction.embedding, &opts, timing, gate)?;
+                self.goal_for(observation, &people, &group, &instruction.embedding, &opts, false, timing, gate)?;
+            goal.topology = topology;
             if i == ranking.best {
                 goal.topology_probs = Some(ranking.topology_probs);
                 goal.grounding = Some(grounding);
@@ -283,7 +299,7 @@ impl Pipeline {
         let t = Instant::now();
         let embedding = self.embed_instruction(text)?;
         timing.text = ms(t);
-        let mut goal = self.goal_for(observation, &people, group, &embedding, opts, timing, gate)?;
+        let mut goal = self.goal_for(observation, &people, group, &embedding, opts, true, timing, gate)?;
         goal.timing.total = ms(start);
         Ok(goal)
     }
@@ -296,6 +312,7 @@ impl Pipeline {
         group: &[PersonId],
         text: &[f32],
         opts: &JoinOptions,
+        given: bool,
         mut timing: StageTimes,
         gate: MutexGuard<'_, ()>,
     ) -> Result<JoinGoal> {
@@ -325,7 +342,9 @@ impl Pipeline {
         // stays the model's): a mode between two people of a queue is never returned.
         let judge = opts.topology.and_then(|t| runtime_judge(t, &input));
         if let Some(judge) = &judge {
-            map = map.restricted_to_rules(judge);
+            // Rules rebuilt from what is seen only restrict the cells (see
+            // `restricted_to_rules`); the order and topology a caller gives are trusted.
+            map = map.restricted_to_rules(judge, given);
         }
         // Every pose is checked against the obstacle shapes and people themselves, not
         // only the map's raster: one that grazes is moved to free space or dropped.
@@ -355,16 +374,29 @@ impl Pipeline {
     }
 }
 
-/// The rules of a group as the pipeline sees it: a queue's line order from the members'
-/// positions and facings ([`groupjoin_social::group::line_order`]), an audience's focal
-/// point where their sight lines meet (or ahead of them, [`groupjoin_social::group::focal_or_ahead`]).
-/// `None` when the rules cannot be built (a queue or an audience of unknown facings).
+/// A grounded queue's members in line order, head first, from their positions and
+/// facings ([`groupjoin_social::group::line_order`]; candidates come in id order), or
+/// `None` when their facings do not tell; any other group as it is.
+fn line_ordered(
+    people: &[Person],
+    group: &[PersonId],
+    topology: Option<groupjoin_scene::Topology>,
+) -> Option<Vec<PersonId>> {
+    if topology != Some(groupjoin_scene::Topology::Queue) {
+        return Some(group.to_vec());
+    }
+    let members: Vec<Person> = group.iter().filter_map(|id| people.iter().find(|p| p.id == *id)).copied().collect();
+    groupjoin_social::group::line_order(&members).map(|m| m.iter().map(|p| p.id).collect())
+}
+
+/// The rules of a group as the pipeline sees it: the members in the order given (a
+/// grounded queue's line order, [`line_ordered`], or the caller's), an audience's focal
+/// point where their sight lines meet (or ahead of them,
+/// [`groupjoin_social::group::focal_or_ahead`]). `None` when the rules cannot be built
+/// (a one-person queue or an audience of unknown facings).
 fn runtime_judge(topology: groupjoin_scene::Topology, input: &GoalInput<'_>) -> Option<groupjoin_social::Judge> {
-    use groupjoin_social::group::{focal_or_ahead, line_order};
-    let members = match topology {
-        groupjoin_scene::Topology::Queue => line_order(input.members)?,
-        _ => input.members.to_vec(),
-    };
+    use groupjoin_social::group::focal_or_ahead;
+    let members = input.members.to_vec();
     let mut group = groupjoin_social::Group::new(topology, members);
     group.focal = (topology == groupjoin_scene::Topology::Audience).then(|| focal_or_ahead(input.members)).flatten();
     let ctx = groupjoin_social::JoinContext::new(group)

@@ -51,7 +51,9 @@ fn the_instruction_decides_which_group() {
 fn join_group_uses_the_given_members() {
     let p = pipeline();
     let (obs, text) = load("queue_coffee");
-    let goal = p.join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions { modes: 3, samples: 0, ..JoinOptions::default() }).unwrap();
+    let goal = p
+        .join_group(&obs, &text, &[0, 1, 2, 3, 4], &JoinOptions { modes: 3, samples: 0, ..JoinOptions::default() })
+        .unwrap();
     assert_eq!(goal.group, vec![0, 1, 2, 3, 4]);
     assert!(goal.hypotheses.is_empty() && goal.topology.is_none());
     // A third low-energy spot lies above the decoder's energy cut-off: not returned.

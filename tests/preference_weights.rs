@@ -19,10 +19,10 @@ use groupjoin_sim::{SimParams, scene_at};
 /// and its median distance to the simulator's joiner slot (m).
 const SIM_CONVERSATIONS: usize = 34;
 const SIM_POSE: f64 = 100.0;
-const SIM_MEDIAN: f64 = 0.1678;
+const SIM_MEDIAN: f64 = 0.1676;
 /// CoffeeBreak's 459 leave-one-out scenes (in the training set of the shipped weights):
 /// the lowest mode's median distance to the real person (m).
-const COFFEEBREAK_MEDIAN: f64 = 0.6156;
+const COFFEEBREAK_MEDIAN: f64 = 0.6116;
 
 fn dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name)
@@ -50,7 +50,10 @@ fn shipped_preference_reproduces_its_recorded_figures() {
         .filter(|s| s.truth.as_ref().is_some_and(|t| t.topology == Topology::Conversation))
         .collect();
     let (pose, median) = lowest_modes(&goal, &scenes);
-    eprintln!("{} simulated conversations: lowest mode {pose:.2} %, median to the joiner slot {median:.4} m", scenes.len());
+    eprintln!(
+        "{} simulated conversations: lowest mode {pose:.2} %, median to the joiner slot {median:.4} m",
+        scenes.len()
+    );
     assert_eq!(scenes.len(), SIM_CONVERSATIONS);
     assert!((pose - SIM_POSE).abs() < 1e-6, "{pose}");
     assert!((median - SIM_MEDIAN).abs() < 1e-3, "{median}");

@@ -56,6 +56,11 @@ enum Command {
         /// File name prefix (scene i is PREFIX{i:05}.json).
         #[arg(long, default_value = "sim_")]
         prefix: String,
+        /// Target queues of the held-out shape families (zig-zag and snaking, 2 to 14
+        /// people, 0.4 to 1.6 m apart, phones): a shifted split for goal prediction,
+        /// never used for training or selection.
+        #[arg(long)]
+        shifted_queues: bool,
     },
     /// Ground the group each scene's instruction names and answer with joining poses, one
     /// groupjoin.result/1 JSON line per scene, in order (models loaded once). A scene that
@@ -135,7 +140,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Hypotheses { scenes } => Ok(join::hypotheses_cmd(&scenes)),
-        Command::Simulate { count, seed, out, prefix } => simulate(count, seed, &out, &prefix),
+        Command::Simulate { count, seed, out, prefix, shifted_queues } => {
+            simulate(count, seed, &out, &prefix, shifted_queues)
+        }
         Command::Join(args) => join::join_cmd(&args),
         Command::Navigate(args) => navigate::navigate_cmd(&args),
         Command::Train(command) => train::run(command),
@@ -151,9 +158,12 @@ fn main() -> ExitCode {
     }
 }
 
-fn simulate(count: usize, seed: u64, out: &Path, prefix: &str) -> anyhow::Result<ExitCode> {
+fn simulate(count: usize, seed: u64, out: &Path, prefix: &str, shifted_queues: bool) -> anyhow::Result<ExitCode> {
     let bar = groupjoin_nn::train::progress_bar(count as u64, "scenes");
-    let params = groupjoin::sim::SimParams::default();
+    let mut params = groupjoin::sim::SimParams::default();
+    if shifted_queues {
+        params.queue_family = groupjoin::sim::QueueFamily::Shifted;
+    }
     groupjoin::sim::write_dataset_with(out, prefix, count, seed, &params, |_| bar.inc(1))?;
     bar.finish_and_clear();
     eprintln!("wrote {count} scenes to {}", out.display());

@@ -34,8 +34,7 @@ use crate::weights_or;
 /// Share of uniform over the map mixed into every density.
 const FLOOR: f64 = 0.01;
 
-pub(crate) const PREFERENCE_RUN: RunDefaults =
-    RunDefaults { epochs: 20, batch: 32, lr: 3e-3, run: "runs/preference" };
+pub(crate) const PREFERENCE_RUN: RunDefaults = RunDefaults { epochs: 20, batch: 32, lr: 3e-3, run: "runs/preference" };
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct TrainPreferenceArgs {
@@ -141,7 +140,8 @@ pub(crate) fn train_preference(args: &TrainPreferenceArgs) -> anyhow::Result<Exi
     let all: Vec<&Fold> = folds.iter().collect();
     let run = TrainOptions { run_dir: base.run_dir.join("all"), ..base.clone() };
     let mut varmap = groupjoin::goal::candle_nn::VarMap::new();
-    let samples: Vec<PreferenceSample> = all.iter().flat_map(|f| f.scenes.iter().filter_map(|s| s.sample.clone())).collect();
+    let samples: Vec<PreferenceSample> =
+        all.iter().flat_map(|f| f.scenes.iter().filter_map(|s| s.sample.clone())).collect();
     let (net, history) = train(&cfg, &mut varmap, &samples, t, &run, |_, _| Ok(f64::NAN))?;
     drop(net);
     let out = weights_or(args.run.out.as_deref(), "preference");
@@ -157,7 +157,13 @@ pub(crate) fn train_preference(args: &TrainPreferenceArgs) -> anyhow::Result<Exi
 
 /// Trains on the folds' samples, logging the held-out fold's NLL per epoch (a report
 /// only: the last epoch is kept whatever it says).
-fn fit(cfg: &PreferenceConfig, train_on: &[&Fold], held: &Fold, t: f64, run: &TrainOptions) -> anyhow::Result<PreferenceNet> {
+fn fit(
+    cfg: &PreferenceConfig,
+    train_on: &[&Fold],
+    held: &Fold,
+    t: f64,
+    run: &TrainOptions,
+) -> anyhow::Result<PreferenceNet> {
     let samples: Vec<PreferenceSample> =
         train_on.iter().flat_map(|f| f.scenes.iter().filter_map(|s| s.sample.clone())).collect();
     let held_samples: Vec<&PreferenceSample> = held.scenes.iter().filter_map(|s| s.sample.as_ref()).collect();
@@ -202,9 +208,9 @@ fn uniform_valid(s: &Prepared) -> anyhow::Result<Option<f64>> {
     let valid = (0..frame.len())
         .filter(|&i| s.map.is_free(i) && ok(&frame.cell_center(i % frame.size, i / frame.size)))
         .count();
-    let inside = frame.world_to_cell(&s.joiner).is_some_and(|(ix, iy)| {
-        s.map.is_free(iy * frame.size + ix) && ok(&frame.cell_center(ix, iy))
-    });
+    let inside = frame
+        .world_to_cell(&s.joiner)
+        .is_some_and(|(ix, iy)| s.map.is_free(iy * frame.size + ix) && ok(&frame.cell_center(ix, iy)));
     Ok((inside && valid > 0).then(|| 1.0 / (valid as f64 * frame.cell_metres().powi(2))))
 }
 
@@ -243,16 +249,14 @@ fn rows(table: &mut String, name: &str, scenes: &[&Prepared], models: &[(&Prefer
         let mut answers: Vec<Answer> = Vec::with_capacity(scenes.len());
         for (s, &(pref, sigma)) in scenes.iter().zip(models) {
             let filtered = |map: &EnergyMap| -> anyhow::Result<Answer> {
-                let (poses, _) = decoder_answer(s, &map.restricted_to_rules(&Judge::new(&s.ctx)?));
+                let (poses, _) = decoder_answer(s, &map.restricted_to_rules(&Judge::new(&s.ctx)?, true));
                 // The density stays the model's own: the filter only picks the poses.
                 Ok((poses, decoder_answer(s, map).1))
             };
             answers.push(match method {
                 "decoder" => decoder_answer(s, &s.map),
                 "decoder, rule-filtered" => filtered(&s.map)?,
-                "decoder + preference" => {
-                    decoder_answer(s, &pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map)?)
-                }
+                "decoder + preference" => decoder_answer(s, &pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map)?),
                 "decoder + preference, rule-filtered" => {
                     filtered(&pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map)?)?
                 }

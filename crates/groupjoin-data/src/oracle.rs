@@ -3,8 +3,8 @@
 //! `groupjoin_eval::poses::score` then judges.
 
 use groupjoin_geometry::Pose2;
-use groupjoin_goal::regression::Regression;
 use groupjoin_goal::clearance::Clearance;
+use groupjoin_goal::regression::Regression;
 use groupjoin_goal::{EnergyMap, GoalInput, GoalModel, Preference};
 use groupjoin_scene::Scene;
 use groupjoin_text::TextEncoder;
@@ -81,7 +81,7 @@ impl GoalPredictor {
     pub fn poses(&self, scene: &Scene, k: usize, samples: bool, seed: u64) -> Result<Vec<Pose2>> {
         let mut map = self.map(scene)?;
         if self.rule_filter {
-            map = map.restricted_to_rules(&scene.judge()?);
+            map = map.restricted_to_rules(&scene.judge()?, true);
         }
         let ctx = scene.join_context()?;
         let text = [0.0f32; 0];

@@ -105,6 +105,9 @@ pub struct EnergyMap {
     raw: Option<Vec<f32>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     allowed: Option<Vec<bool>>,
+    /// Set when the rules found valid cells only above the cut-off.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    waive_cutoff: bool,
 }
 
 impl EnergyMap {
@@ -117,7 +120,7 @@ impl EnergyMap {
         free: Vec<bool>,
         temperature: f64,
     ) -> Self {
-        Self { frame, energy, cos, sin, free, temperature, raw: None, allowed: None }
+        Self { frame, energy, cos, sin, free, temperature, raw: None, allowed: None, waive_cutoff: false }
     }
 
     /// The same map with another energy per cell (the decoder's energy plus a learnt
@@ -137,17 +140,34 @@ impl EnergyMap {
         (0..map.energy.len()).any(|i| map.is_candidate(i)).then_some(map)
     }
 
-    /// [`Self::restricted`] to the cells whose centre `judge` accepts as a position (with
-    /// the heading its rules ask for there), or the map as it is when no candidate cell
-    /// is left: a pose then still comes back, and its check says which rule it breaks.
-    pub fn restricted_to_rules(&self, judge: &groupjoin_social::Judge) -> Self {
-        let allowed = (0..self.energy.len())
-            .map(|i| {
-                let p = self.frame.cell_center(i % self.frame.size, i / self.frame.size);
-                self.free[i] && judge.judge(&Pose2::new(p.x, p.y, judge.target_heading(&p))).position()
-            })
-            .collect();
-        self.restricted(allowed).unwrap_or_else(|| self.clone())
+    /// The map with its poses taken from the cells whose centre `judge` accepts as a
+    /// position, among those below the decoder's cut-off; the map as it is when there are
+    /// none, so that a pose still comes back with its check saying which rule it breaks.
+    ///
+    /// With `given` rules (the caller knows the group's topology and order, as an oracle
+    /// does) they also give the heading (along the queue at its tail, towards the
+    /// centroid, towards the focal point) and outrank the decoder's own guess: when no
+    /// valid cell lies below the cut-off (a zig-zag queue whose tail the decoder misreads),
+    /// the valid cells above it are used. Rules inferred from what is observed (a queue's
+    /// line order read from facings) only restrict, as they may be wrong themselves.
+    pub fn restricted_to_rules(&self, judge: &groupjoin_social::Judge, given: bool) -> Self {
+        let mut ruled = self.clone();
+        let yaw0 = self.frame.pose.yaw;
+        let mut allowed = vec![false; self.energy.len()];
+        for (i, a) in allowed.iter_mut().enumerate() {
+            let p = self.frame.cell_center(i % self.frame.size, i / self.frame.size);
+            let heading = judge.target_heading(&p);
+            *a = self.free[i] && judge.judge(&Pose2::new(p.x, p.y, heading)).position();
+            if *a && given {
+                ruled.cos[i] = (heading - yaw0).cos() as f32;
+                ruled.sin[i] = (heading - yaw0).sin() as f32;
+            }
+        }
+        if let Some(map) = ruled.restricted(allowed.clone()) {
+            return map;
+        }
+        ruled.waive_cutoff = given;
+        ruled.restricted(allowed).filter(|_| given).unwrap_or_else(|| self.clone())
     }
 
     /// The sampling temperature `T` of `exp(-E / T)`.
@@ -162,10 +182,12 @@ impl EnergyMap {
     }
 
     /// Whether cell `i` may give a returned pose: free, its decoder energy at most
-    /// [`ENERGY_CUTOFF`], and allowed by a restriction if one was set
-    /// ([`Self::restricted`]).
+    /// [`ENERGY_CUTOFF`] (unless the rules waived it, [`Self::restricted_to_rules`]), and
+    /// allowed by a restriction if one was set ([`Self::restricted`]).
     pub fn is_candidate(&self, i: usize) -> bool {
-        self.free[i] && self.raw_energies()[i] <= ENERGY_CUTOFF && self.allowed.as_ref().is_none_or(|a| a[i])
+        self.free[i]
+            && (self.waive_cutoff || self.raw_energies()[i] <= ENERGY_CUTOFF)
+            && self.allowed.as_ref().is_none_or(|a| a[i])
     }
 
     /// `ln p` of the map's distribution at a world point, per square metre: `p(cell) ~
@@ -225,23 +247,22 @@ impl EnergyMap {
 
     /// Up to `k` distinct low-energy poses, lowest first: local minima of the free cells,
     /// non-maximum suppressed within `0.5 m`, refined to sub-cell precision by a parabola
-    /// through each axis' neighbours. Minima above the cut-off ([`Self::is_candidate`])
-    /// are not returned.
+    /// through each axis' neighbours, all among the candidate cells
+    /// ([`Self::is_candidate`]: free, below the cut-off, allowed).
     pub fn modes(&self, k: usize) -> Vec<ScoredPose> {
         let s = self.frame.size;
+        // Only candidate cells count as neighbours: a minimum at the edge of the allowed
+        // region is not refined towards a cell that may not give a pose.
         let at = |ix: isize, iy: isize| -> Option<f32> {
             (ix >= 0 && iy >= 0 && (ix as usize) < s && (iy as usize) < s)
                 .then(|| iy as usize * s + ix as usize)
-                .filter(|&i| self.free[i])
+                .filter(|&i| self.is_candidate(i))
                 .map(|i| self.energy[i])
         };
         let mut minima: Vec<(f32, usize)> = Vec::new();
         for iy in 0..s as isize {
             for ix in 0..s as isize {
                 let Some(e) = at(ix, iy) else { continue };
-                if !self.is_candidate(iy as usize * s + ix as usize) {
-                    continue;
-                }
                 let is_min = (-1..=1)
                     .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
                     .filter(|&d| d != (0, 0))
@@ -344,6 +365,33 @@ mod tests {
         let first = map.frame().world_to_cell(&modes[0].pose.position()).unwrap();
         assert_ne!(first, (5, 2), "a blocked cell is never a mode");
         assert!(modes[0].pose.yaw.abs() < 1e-6, "heading from (cos, sin) = (1, 0)");
+    }
+
+    #[test]
+    fn the_rules_pick_the_cells_and_the_heading_and_outrank_the_cut_off() {
+        use groupjoin_geometry::Person;
+        use groupjoin_social::{Group, JoinContext, Judge, Topology};
+        // Four people on a 1 m circle; the decoder (a flat, positive map) calls every
+        // cell invalid and faces everything along +x.
+        let members: Vec<Person> = (0..4)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_2 + 0.3;
+                Person::new(k, Point2::new(a.cos(), a.sin()), Some(a + std::f64::consts::PI))
+            })
+            .collect();
+        let frame = MapFrame { pose: Pose2::identity(), scale: 1.0, half: 3.0, size: 48 };
+        let n = frame.len();
+        let map = EnergyMap::new(frame, vec![0.3; n], vec![1.0; n], vec![0.0; n], vec![true; n], 0.05);
+        assert!(map.modes(3).is_empty(), "above the cut-off: nothing");
+        let judge = Judge::new(&JoinContext::new(Group::new(Topology::Conversation, members))).unwrap();
+        let ruled = map.restricted_to_rules(&judge, true);
+        let modes = ruled.modes(3);
+        assert!(!modes.is_empty(), "the rules found valid cells");
+        for m in modes.iter().chain(&ruled.sample(20, &mut rand_chacha::ChaCha8Rng::seed_from_u64(1))) {
+            assert!(judge.judge(&m.pose).pose(), "{m:?}: {:?}", judge.judge(&m.pose));
+        }
+        // Inferred rules only restrict: above the cut-off nothing is returned still.
+        assert!(map.restricted_to_rules(&judge, false).modes(3).is_empty());
     }
 
     #[test]

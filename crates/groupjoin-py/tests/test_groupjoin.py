@@ -77,6 +77,7 @@ def test_numpy_in_and_out(pipeline):
     assert goal.poses.shape == (6, 4) and goal.poses.dtype == np.float64
     assert np.all(np.diff(goal.poses[:, 3]) >= 0), "lowest energy first"
     assert goal.poses[0, 0] < 1.6, "behind the tail"
+    assert len(goal.checks) == 6 and goal.checks[0] == "valid", goal.checks
     size = goal.energy_map.shape[0]
     assert goal.energy_map.shape == (size, size) and goal.energy_map.dtype == np.float32
     assert np.isnan(goal.energy_map).any() and np.isfinite(goal.energy_map).any()

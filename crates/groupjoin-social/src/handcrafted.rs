@@ -5,7 +5,7 @@
 //! behind the last row, facing the focal point.
 //!
 //! It is given the members (a queue in line order) and the topology. An audience's focal
-//! point is estimated from the members' facings ([`focal_or_ahead`](crate::group::focal_or_ahead)) even when the context
+//! point is estimated from the members' facings ([`focal_or_ahead`]) even when the context
 //! knows it, as the paper's baseline was not told where the stage is. Free space (obstacles at the robot radius, 0.4 m from people) is
 //! a perception check it may use; the scoring rules of [`crate::rules`] are not consulted,
 //! so that it stays a baseline they can score.
