@@ -342,8 +342,8 @@ impl Pipeline {
         // stays the model's): a mode between two people of a queue is never returned.
         let judge = opts.topology.and_then(|t| runtime_judge(t, &input));
         if let Some(judge) = &judge {
-            // Rules rebuilt from what is seen only restrict the cells (see
-            // `restricted_to_rules`); the order and topology a caller gives are trusted.
+            // Rules rebuilt from what is seen do not waive the decoder's cut-off (see
+            // `restricted_to_rules`); the order and topology a caller gives do.
             map = map.restricted_to_rules(judge, given);
         }
         // Every pose is checked against the obstacle shapes and people themselves, not

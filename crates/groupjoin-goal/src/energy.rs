@@ -141,15 +141,16 @@ impl EnergyMap {
     }
 
     /// The map with its poses taken from the cells whose centre `judge` accepts as a
-    /// position, among those below the decoder's cut-off; the map as it is when there are
-    /// none, so that a pose still comes back with its check saying which rule it breaks.
+    /// position, with the heading its rules ask for there (along the queue at its tail,
+    /// towards the centroid, towards the focal point), among the cells below the
+    /// decoder's cut-off; the map as it is when there are none, so that a pose still comes
+    /// back with its check saying which rule it breaks.
     ///
-    /// With `given` rules (the caller knows the group's topology and order, as an oracle
-    /// does) they also give the heading (along the queue at its tail, towards the
-    /// centroid, towards the focal point) and outrank the decoder's own guess: when no
-    /// valid cell lies below the cut-off (a zig-zag queue whose tail the decoder misreads),
-    /// the valid cells above it are used. Rules inferred from what is observed (a queue's
-    /// line order read from facings) only restrict, as they may be wrong themselves.
+    /// `given` rules (the caller knows the group's topology and order, as an oracle does)
+    /// also outrank the decoder's own guess: when no valid cell lies below the cut-off (a
+    /// zig-zag queue whose tail the decoder misreads), the valid cells above it are used.
+    /// Rules inferred from what is observed (a queue's line order read from facings) do
+    /// not, as they may be wrong themselves.
     pub fn restricted_to_rules(&self, judge: &groupjoin_social::Judge, given: bool) -> Self {
         let mut ruled = self.clone();
         let yaw0 = self.frame.pose.yaw;
@@ -158,7 +159,7 @@ impl EnergyMap {
             let p = self.frame.cell_center(i % self.frame.size, i / self.frame.size);
             let heading = judge.target_heading(&p);
             *a = self.free[i] && judge.judge(&Pose2::new(p.x, p.y, heading)).position();
-            if *a && given {
+            if *a {
                 ruled.cos[i] = (heading - yaw0).cos() as f32;
                 ruled.sin[i] = (heading - yaw0).sin() as f32;
             }
@@ -390,7 +391,7 @@ mod tests {
         for m in modes.iter().chain(&ruled.sample(20, &mut rand_chacha::ChaCha8Rng::seed_from_u64(1))) {
             assert!(judge.judge(&m.pose).pose(), "{m:?}: {:?}", judge.judge(&m.pose));
         }
-        // Inferred rules only restrict: above the cut-off nothing is returned still.
+        // Inferred rules do not waive the cut-off: nothing is returned still.
         assert!(map.restricted_to_rules(&judge, false).modes(3).is_empty());
     }
 
