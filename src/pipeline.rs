@@ -338,8 +338,9 @@ impl Pipeline {
             map = p.apply(&members, &others, &map)?;
         }
         drop(gate);
-        // With a topology, the rules pick the cells poses may come from (the map itself
-        // stays the model's): a mode between two people of a queue is never returned.
+        // With a topology, the rules pick the cells poses may come from and their heading
+        // (the energies stay the model's): a mode between two people of a queue is never
+        // returned.
         let judge = opts.topology.and_then(|t| runtime_judge(t, &input));
         if let Some(judge) = &judge {
             // Rules rebuilt from what is seen do not waive the decoder's cut-off (see

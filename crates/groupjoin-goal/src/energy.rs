@@ -12,8 +12,10 @@ use crate::frame::MapFrame;
 /// never a mode or a sample. The decoder's target is 0 on the edge of the region the
 /// rules accept, negative inside and positive outside (`groupjoin-data`'s `goal`
 /// module), so a pose above the cut-off is one the decoder itself predicts breaks a
-/// rule, such as a mode between two people of a queue. The value is measured on the
-/// simulated validation scenes (see `weights/goal/PROVENANCE.md`).
+/// rule, such as a mode between two people of a queue. 0 is that edge itself, not a
+/// tuned value; with it the shipped decoder's 10 samples on the first 100 validation
+/// scenes are 99.9 % valid (99.8 % without it and the clearance check;
+/// `weights/goal/PROVENANCE.md`).
 pub const ENERGY_CUTOFF: f32 = 0.0;
 
 /// A joining pose with its energy and its check against the social rules.
@@ -42,8 +44,9 @@ impl ScoredPose {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case", tag = "status", content = "rule")]
 pub enum PoseCheck {
-    /// Not judged: the topology is unknown, or the rules cannot be built (an audience
-    /// without a focal point the members' facings agree on).
+    /// Not judged: the topology is unknown, or the rules cannot be built from what is
+    /// observed (a queue whose line order or an audience whose focal point the members'
+    /// facings do not tell).
     #[default]
     Unchecked,
     /// Valid by every rule.
@@ -124,18 +127,19 @@ impl EnergyMap {
     }
 
     /// The same map with another energy per cell (the decoder's energy plus a learnt
-    /// term); the decoder's own stays [`Self::raw_energies`], which the cut-off reads.
-    pub fn with_energy(&self, energy: Vec<f32>) -> Self {
-        assert_eq!(energy.len(), self.energy.len(), "one energy per cell");
+    /// term, one per cell); the decoder's own stays [`Self::raw_energies`], which the
+    /// cut-off reads.
+    pub(crate) fn with_energy(&self, energy: Vec<f32>) -> Self {
+        debug_assert_eq!(energy.len(), self.energy.len(), "one energy per cell");
         let raw = Some(self.raw_energies().to_vec());
         Self { energy, raw, ..self.clone() }
     }
 
-    /// The same map with its returned poses restricted to the cells where `allowed` is
-    /// true (the cells whose centre the validity rules accept, for a caller that knows
-    /// them), or `None` when that leaves no candidate cell. It serialises as `allowed`.
-    pub fn restricted(&self, allowed: Vec<bool>) -> Option<Self> {
-        assert_eq!(allowed.len(), self.energy.len(), "one flag per cell");
+    /// The same map with its returned poses restricted to the cells where `allowed` (one
+    /// flag per cell) is true, or `None` when that leaves no candidate cell. It
+    /// serialises as `allowed`.
+    fn restricted(&self, allowed: Vec<bool>) -> Option<Self> {
+        debug_assert_eq!(allowed.len(), self.energy.len(), "one flag per cell");
         let map = Self { allowed: Some(allowed), ..self.clone() };
         (0..map.energy.len()).any(|i| map.is_candidate(i)).then_some(map)
     }
@@ -184,7 +188,7 @@ impl EnergyMap {
 
     /// Whether cell `i` may give a returned pose: free, its decoder energy at most
     /// [`ENERGY_CUTOFF`] (unless the rules waived it, [`Self::restricted_to_rules`]), and
-    /// allowed by a restriction if one was set ([`Self::restricted`]).
+    /// allowed by a restriction if one was set ([`Self::restricted_to_rules`]).
     pub fn is_candidate(&self, i: usize) -> bool {
         self.free[i]
             && (self.waive_cutoff || self.raw_energies()[i] <= ENERGY_CUTOFF)
@@ -301,7 +305,7 @@ impl EnergyMap {
 
     /// `k` poses drawn from the map's distribution restricted to the candidate cells
     /// (free, below the cut-off, allowed), `p(cell) ~ exp(-(E - E_min) / T)`, each placed
-    /// uniformly within its cell (at its centre on a [`Self::restricted`] map, where the
+    /// uniformly within its cell (at its centre on a [`Self::restricted_to_rules`] map, where the
     /// centre is what was allowed); repeats are possible. Empty when no cell is a
     /// candidate.
     pub fn sample<R: Rng + ?Sized>(&self, k: usize, rng: &mut R) -> Vec<ScoredPose> {

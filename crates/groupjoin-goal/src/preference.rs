@@ -17,7 +17,7 @@
 //! The validity constraint is kept outside the term: modes and samples come only from
 //! cells whose raw decoder energy is below the cut-off ([`crate::energy::ENERGY_CUTOFF`]),
 //! and a caller that knows the rules restricts them to the cells the rules accept
-//! ([`EnergyMap::restricted`]), so the learnt term chooses among valid spots. The
+//! ([`EnergyMap::restricted_to_rules`]), so the learnt term chooses among valid spots. The
 //! recordings are conversations only, so the term is applied to conversations
 //! ([`Preference::applies`]).
 
