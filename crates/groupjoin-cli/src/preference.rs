@@ -218,8 +218,7 @@ fn uniform_valid(s: &Prepared) -> anyhow::Result<Option<f64>> {
 type Answer = (Vec<Pose2>, Option<f64>);
 
 fn decoder_answer(s: &Prepared, map: &EnergyMap) -> Answer {
-    let text = [0.0f32; 0];
-    let clearance = Clearance::of(&GoalInput::from_context(&s.ctx, &text));
+    let clearance = Clearance::of_context(&s.ctx);
     let poses = clearance.modes(map, map.modes(3)).into_iter().map(|m| m.pose).collect();
     (poses, map.log_density(&s.joiner).map(f64::exp))
 }
@@ -245,21 +244,25 @@ fn rows(table: &mut String, name: &str, scenes: &[&Prepared], models: &[(&Prefer
         "uniform over valid",
         "real person",
     ];
+    // Each scene's map with its preference, computed once for both rows that read it.
+    let preferred: Vec<EnergyMap> = scenes
+        .iter()
+        .zip(models)
+        .map(|(s, (pref, _))| pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map))
+        .collect::<Result<_, _>>()?;
     for method in methods {
         let mut answers: Vec<Answer> = Vec::with_capacity(scenes.len());
-        for (s, &(pref, sigma)) in scenes.iter().zip(models) {
+        for ((s, &(_, sigma)), with_pref) in scenes.iter().zip(models).zip(&preferred) {
             let filtered = |map: &EnergyMap| -> anyhow::Result<Answer> {
                 let (poses, _) = decoder_answer(s, &map.restricted_to_rules(&Judge::new(&s.ctx)?, true));
                 // The density stays the model's own: the filter only picks the poses.
-                Ok((poses, decoder_answer(s, map).1))
+                Ok((poses, map.log_density(&s.joiner).map(f64::exp)))
             };
             answers.push(match method {
                 "decoder" => decoder_answer(s, &s.map),
                 "decoder, rule-filtered" => filtered(&s.map)?,
-                "decoder + preference" => decoder_answer(s, &pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map)?),
-                "decoder + preference, rule-filtered" => {
-                    filtered(&pref.apply(&s.ctx.group.members, &s.ctx.others, &s.map)?)?
-                }
+                "decoder + preference" => decoder_answer(s, with_pref),
+                "decoder + preference, rule-filtered" => filtered(with_pref)?,
                 "handcrafted" => rule_answer(s, sigma),
                 "uniform over valid" => (Vec::new(), uniform_valid(s)?),
                 _ => (vec![Pose2::new(s.joiner.x, s.joiner.y, truth_yaw(&s.scene))], None),

@@ -7,6 +7,7 @@ use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::regression::Regression;
 use groupjoin_goal::{EnergyMap, GoalInput, GoalModel, Preference};
 use groupjoin_scene::Scene;
+use groupjoin_social::JoinContext;
 use groupjoin_text::TextEncoder;
 use rand::SeedableRng;
 
@@ -62,9 +63,12 @@ impl GoalPredictor {
     /// # Errors
     /// [`crate::DataError::Scene`] for a scene without truth, and the models' own.
     pub fn map(&self, scene: &Scene) -> Result<EnergyMap> {
-        let ctx = scene.join_context()?;
-        let text = self.text.embed(&scene.instruction)?;
-        let map = self.model.predict(&GoalInput::from_context(&ctx, &text))?;
+        self.map_in(&scene.join_context()?, &scene.instruction)
+    }
+
+    fn map_in(&self, ctx: &JoinContext, instruction: &str) -> Result<EnergyMap> {
+        let text = self.text.embed(instruction)?;
+        let map = self.model.predict(&GoalInput::from_context(ctx, &text))?;
         match &self.preference {
             Some(p) if Preference::applies(Some(ctx.group.topology)) => {
                 Ok(p.apply(&ctx.group.members, &ctx.others, &map)?)
@@ -79,13 +83,12 @@ impl GoalPredictor {
     /// # Errors
     /// As [`GoalPredictor::map`].
     pub fn poses(&self, scene: &Scene, k: usize, samples: bool, seed: u64) -> Result<Vec<Pose2>> {
-        let mut map = self.map(scene)?;
+        let ctx = scene.join_context()?;
+        let mut map = self.map_in(&ctx, &scene.instruction)?;
         if self.rule_filter {
             map = map.restricted_to_rules(&scene.judge()?, true);
         }
-        let ctx = scene.join_context()?;
-        let text = [0.0f32; 0];
-        let clearance = Clearance::of(&GoalInput::from_context(&ctx, &text));
+        let clearance = Clearance::of_context(&ctx);
         let modes = clearance.modes(&map, map.modes(k));
         let poses = if samples {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ name_hash(&scene.name));

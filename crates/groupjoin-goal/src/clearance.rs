@@ -31,6 +31,12 @@ impl<'a> Clearance<'a> {
         Self { obstacles: input.obstacles, people, robot_radius: input.robot_radius }
     }
 
+    /// The same for a group in its surroundings (an oracle that knows the truth).
+    pub fn of_context(ctx: &'a groupjoin_social::JoinContext) -> Self {
+        let people = ctx.group.members.iter().chain(&ctx.others).map(|p| p.position).collect();
+        Self { obstacles: &ctx.obstacles, people, robot_radius: ctx.robot_radius }
+    }
+
     /// Whether a robot centred at `p` touches no obstacle and keeps its distance from
     /// everyone.
     pub fn is_free(&self, p: &Point2) -> bool {

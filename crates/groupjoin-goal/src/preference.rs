@@ -26,7 +26,7 @@ use candle_nn::{Linear, Module, VarBuilder, VarMap, linear};
 use groupjoin_geometry::Person;
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_nn::train::{BatchLoss, ReseedRules, fit};
-use groupjoin_social::group::{centroid, mean_radius};
+use groupjoin_social::group::{centroid, mean_distance, mean_radius};
 use groupjoin_social::{Group, JoinContext, Topology, handcrafted};
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +41,8 @@ const MIN_RADIUS: f64 = 0.3;
 const BYSTANDER_REACH: f64 = 3.0;
 /// Distances to the handcrafted joiner's pose are clipped here, metres.
 const RULE_REACH: f64 = 3.0;
+/// The features that read the members' facings ([`cell_features`]).
+const FACING_FEATURES: [usize; 3] = [1, 7, 8];
 
 /// The shape of the preference network.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -104,7 +106,7 @@ impl GroupShape {
         let radius = mean_radius(&pts).max(MIN_RADIUS);
         let ends: Vec<Point2> = members.iter().map(|m| m.facing().map_or(c, |f| m.position + f * radius)).collect();
         let ospace = centroid(&ends);
-        let ospace_radius = mean_radius_about(&pts, &ospace).max(MIN_RADIUS);
+        let ospace_radius = mean_distance(&pts, &ospace).max(MIN_RADIUS);
         let mut bearings: Vec<(f64, usize)> =
             pts.iter().enumerate().map(|(i, m)| ((m.y - c.y).atan2(m.x - c.x), i)).collect();
         bearings.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -140,10 +142,6 @@ impl GroupShape {
         let (m, f) = self.members[i];
         f.zip((p - m).try_normalize(1e-9)).map_or(0.0, |(f, d)| f.dot(&d))
     }
-}
-
-fn mean_radius_about(points: &[Point2], c: &Point2) -> f64 {
-    points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
 }
 
 /// Angular width of gap `k` (from bearing `k` to the next, wrapping; a lone member's
@@ -196,7 +194,7 @@ pub fn cell_features(members: &[Person], others: &[Person], map: &EnergyMap, fac
         let attention = (0..shape.members.len()).map(|k| shape.looks_at(k, &p)).sum::<f64>() / n;
         let bystander = others.iter().map(|o| (o.position - p).norm()).fold(BYSTANDER_REACH, f64::min);
         let dc = (p - shape.centroid).norm();
-        let values = [
+        let mut values = [
             dc / shape.radius - 1.0,
             (p - shape.ospace).norm() / shape.ospace_radius - 1.0,
             d1,
@@ -212,12 +210,12 @@ pub fn cell_features(members: &[Person], others: &[Person], map: &EnergyMap, fac
             shape.rule.map_or(RULE_REACH, |r| (r - p).norm().min(RULE_REACH)),
             dc - shape.radius,
         ];
-        let facing = |v: f64| if facings { v } else { 0.0 };
-        let values = [values[0], facing(values[1]), values[2], values[3], values[4], values[5], values[6]]
-            .into_iter()
-            .chain([facing(values[7]), facing(values[8])])
-            .chain(values[9..].iter().copied());
-        out.extend(values.map(|v| v as f32));
+        if !facings {
+            for k in FACING_FEATURES {
+                values[k] = 0.0;
+            }
+        }
+        out.extend(values.iter().map(|&v| v as f32));
     }
     out
 }

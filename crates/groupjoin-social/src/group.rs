@@ -13,7 +13,11 @@ pub fn centroid(points: &[Point2]) -> Point2 {
 /// The mean distance of points from their centroid: a conversation's radius `R`, whose
 /// o-space the rules keep free (`|p - c| >= 0.8 R`).
 pub fn mean_radius(points: &[Point2]) -> f64 {
-    let c = centroid(points);
+    mean_distance(points, &centroid(points))
+}
+
+/// The mean distance of points from `c` (0 for none).
+pub fn mean_distance(points: &[Point2], c: &Point2) -> f64 {
     points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
 }
 
