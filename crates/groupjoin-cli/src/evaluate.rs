@@ -42,10 +42,8 @@ pub(crate) enum EvalCommand {
         /// by its size alone ("Join the line of six."): the count prior at work.
         #[arg(long)]
         count_instructions: bool,
-        /// Targets are queues of the held-out shape families (zig-zag and snaking, 2 to 14
-        /// people, 0.4 to 1.6 m apart, phones): never used for training or selection.
-        #[arg(long)]
-        shifted_queues: bool,
+        #[command(flatten)]
+        generator: crate::generator::GeneratorArgs,
         #[command(flatten)]
         weights: WeightDirs,
     },
@@ -125,9 +123,9 @@ pub(crate) enum EvalCommand {
 
 pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
     match command {
-        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, shifted_queues, weights } => {
+        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, generator, weights } => {
             let turn = crate::grounding::robot_turn(&robot_turn)?;
-            let variant = (count_instructions, shifted_queues);
+            let variant = (count_instructions, &generator);
             crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
         EvalCommand::Poses { scenes, results, method, samples, seed, weights } => {

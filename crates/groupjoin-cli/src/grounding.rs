@@ -12,24 +12,10 @@ use groupjoin::geometry::Person;
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
-use groupjoin::sim::{QueueFamily, SimParams};
 use groupjoin::social::Topology;
 use groupjoin::text::TextEncoder;
 use groupjoin_data::negatives::f1;
 use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes_with};
-
-fn cue_name(cue: Cue) -> &'static str {
-    match cue {
-        Cue::Landmark => "landmark",
-        Cue::Topology => "topology",
-        Cue::Left => "left",
-        Cue::Right => "right",
-        Cue::Nearest => "nearest",
-        Cue::Farthest => "farthest",
-        Cue::Largest => "largest",
-        Cue::Smallest => "smallest",
-    }
-}
 
 fn row(name: &str, t: &GroundingTally) -> String {
     let (p, r, f) = t.prf();
@@ -48,6 +34,7 @@ struct Tallies {
     templated: GroundingTally,
     free: GroundingTally,
     by_cue: HashMap<&'static str, GroundingTally>,
+    by_family: HashMap<&'static str, GroundingTally>,
     free_by_cue: HashMap<&'static str, GroundingTally>,
     ceiling: f64,
     spectral_ceiling: f64,
@@ -66,7 +53,7 @@ fn free_form_texts(sims: &[Simulated]) -> Vec<(&'static str, String)> {
             let topo = s.groups[0].topology;
             let fits: Vec<_> = freeform
                 .iter()
-                .filter(|f| s.cues.iter().any(|c| cue_name(*c) == f.cue) && f.topology.is_none_or(|t| t == topo))
+                .filter(|f| s.cues.iter().any(|c| c.as_str() == f.cue) && f.topology.is_none_or(|t| t == topo))
                 .collect();
             let f = fits[(i * 7919) % fits.len()];
             (f.cue, f.text.replace("{landmark}", s.groups[0].kind.label))
@@ -111,7 +98,8 @@ impl Tallies {
         let topo = Some((ranking.topology, truth.topology));
         self.model.add(picked, &truth.group, c, topo);
         self.templated.add(picked, &truth.group, c, topo);
-        self.by_cue.entry(cue_name(s.cue)).or_default().add(picked, &truth.group, c, topo);
+        self.by_cue.entry(s.cue.as_str()).or_default().add(picked, &truth.group, c, topo);
+        self.by_family.entry(s.family.as_str()).or_default().add(picked, &truth.group, c, topo);
         let topo_of = |k: usize| {
             let m: Vec<Person> = prep.people.iter().filter(|p| c[k].contains(&p.id)).copied().collect();
             shape_of(&m).map(|t| (t, truth.topology))
@@ -162,6 +150,12 @@ impl Tallies {
         );
         println!("\nBy the cue the templated instruction uses:\n\n{header}");
         print_by_cue(&self.by_cue, "");
+        println!("\nBy the target's formation family (true group absent from the candidates in brackets):\n\n{header}");
+        let mut families: Vec<_> = self.by_family.iter().collect();
+        families.sort_by_key(|(f, _)| **f);
+        for (f, t) in families {
+            println!("{}", row(&format!("{f} ({:.1} % absent)", 100.0 * t.absent_rate()), t));
+        }
         println!(
             "\nFree-form (50 hand-written instructions, one per scene by cue) against templated, same scenes:\n\n{header}"
         );
@@ -269,7 +263,7 @@ pub(crate) fn eval_grounding(
     seed: u64,
     count: usize,
     turn: Option<f64>,
-    (counts, shifted_queues): (bool, bool),
+    (counts, generator): (bool, &crate::generator::GeneratorArgs),
     ranker_dir: &Path,
     text: &Path,
 ) -> anyhow::Result<ExitCode> {
@@ -277,11 +271,8 @@ pub(crate) fn eval_grounding(
     let ranker = Ranker::from_dir(ranker_dir)?;
     let cfg = ranker.model().config().clone();
     let labels = Labels::new(&encoder);
-    let params = if shifted_queues {
-        SimParams { topologies: vec![Topology::Queue], queue_family: QueueFamily::Shifted, ..SimParams::grounding() }
-    } else {
-        SimParams::grounding()
-    };
+    let params = generator.grounding();
+    println!("Scenes: {}.\n", generator.describe());
     let mut sims = grounding_scenes_with(&params, seed, count, "ground_test_")?;
     if counts {
         sims = count_instructions(sims);

@@ -7,6 +7,7 @@
 
 mod calibrate;
 mod evaluate;
+mod generator;
 mod grounding;
 mod join;
 mod navigate;
@@ -56,11 +57,12 @@ enum Command {
         /// File name prefix (scene i is PREFIX{i:05}.json).
         #[arg(long, default_value = "sim_")]
         prefix: String,
-        /// Target queues of the held-out shape families (zig-zag and snaking, 2 to 14
-        /// people, 0.4 to 1.6 m apart, phones): a shifted split for goal prediction,
-        /// never used for training or selection.
+        /// Grounding scenes (one to four other groups, the robot looking at the whole
+        /// scene, referring instructions) rather than goal-prediction scenes.
         #[arg(long)]
-        shifted_queues: bool,
+        grounding: bool,
+        #[command(flatten)]
+        generator: generator::GeneratorArgs,
     },
     /// Ground the group each scene's instruction names and answer with joining poses, one
     /// groupjoin.result/1 JSON line per scene, in order (models loaded once). A scene that
@@ -140,8 +142,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Hypotheses { scenes } => Ok(join::hypotheses_cmd(&scenes)),
-        Command::Simulate { count, seed, out, prefix, shifted_queues } => {
-            simulate(count, seed, &out, &prefix, shifted_queues)
+        Command::Simulate { count, seed, out, prefix, grounding, generator } => {
+            let params = if grounding { generator.grounding() } else { generator.goal() };
+            simulate(count, seed, &out, &prefix, (&params, generator.describe()))
         }
         Command::Join(args) => join::join_cmd(&args),
         Command::Navigate(args) => navigate::navigate_cmd(&args),
@@ -158,15 +161,31 @@ fn main() -> ExitCode {
     }
 }
 
-fn simulate(count: usize, seed: u64, out: &Path, prefix: &str, shifted_queues: bool) -> anyhow::Result<ExitCode> {
+/// Writes the scenes, and `simulated.jsonl` beside them: each scene's target family,
+/// cue and number of people, which the per-family reports read.
+fn simulate(
+    count: usize,
+    seed: u64,
+    out: &Path,
+    prefix: &str,
+    (params, described): (&groupjoin::sim::SimParams, &str),
+) -> anyhow::Result<ExitCode> {
     let bar = groupjoin_nn::train::progress_bar(count as u64, "scenes");
-    let mut params = groupjoin::sim::SimParams::default();
-    if shifted_queues {
-        params.queue_family = groupjoin::sim::QueueFamily::Shifted;
-    }
-    groupjoin::sim::write_dataset_with(out, prefix, count, seed, &params, |_| bar.inc(1))?;
+    let mut meta = String::new();
+    groupjoin::sim::write_dataset_with(out, prefix, count, seed, params, |_, sim| {
+        let line = serde_json::json!({
+            "name": sim.scene.name,
+            "family": sim.family,
+            "cue": sim.cue,
+            "people": sim.scene.people.len(),
+        });
+        meta.push_str(&format!("{line}\n"));
+        bar.inc(1);
+    })?;
     bar.finish_and_clear();
-    eprintln!("wrote {count} scenes to {}", out.display());
+    let path = out.join("simulated.jsonl");
+    std::fs::write(&path, meta).with_context(|| path.display().to_string())?;
+    eprintln!("wrote {count} scenes ({described}) to {}", out.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -9,7 +9,9 @@ use groupjoin::ranker::{Config as RankerConfig, Ranker};
 use groupjoin::scene::Scene;
 use groupjoin::text::TextEncoder;
 use groupjoin_data::goal::{GoalValidation, embed_instructions, goal_samples, with_twins};
-use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes, samples, training_scenes};
+use groupjoin_data::ranker::{
+    Labels, Prepared, broad_training_scenes, encode_all, grounding_scenes_with, samples, training_scenes,
+};
 use groupjoin_nn::train::{EpochRecord, TrainOptions};
 
 use crate::{load_dir, weights_or};
@@ -73,6 +75,10 @@ pub(crate) struct RunArgs {
     /// The text encoder [default: WEIGHTS/text-encoder].
     #[arg(long)]
     text: Option<PathBuf>,
+    /// Fine-tune: start from this model directory's weights (its model.safetensors, the
+    /// same configuration) rather than from a random initialisation.
+    #[arg(long)]
+    init: Option<PathBuf>,
 }
 
 /// A model's defaults for [`RunArgs`].
@@ -93,6 +99,7 @@ impl RunArgs {
             batch_size: self.batch.unwrap_or(d.batch),
             learning_rate: self.lr.unwrap_or(d.lr),
             seed,
+            init: self.init.as_ref().map(|d| d.join("model.safetensors")),
             ..TrainOptions::new(self.run.clone().unwrap_or_else(|| PathBuf::from(d.run)))
         }
     }
@@ -142,6 +149,9 @@ pub(crate) struct TrainRankerArgs {
     /// Seed of the initialisation, negatives and shuffling.
     #[arg(long, default_value_t = 7)]
     train_seed: u64,
+    /// The scenes' generator (`--broad` for the broad one; the shifted split is refused).
+    #[command(flatten)]
+    generator: crate::generator::GeneratorArgs,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -202,11 +212,25 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     let encoder = TextEncoder::from_dir(args.run.text())?;
     let cfg = RankerConfig::default();
     let labels = Labels::new(&encoder);
-    let sims = training_scenes(args.count, args.seed, args.goal_scenes)?;
+    let generator = &args.generator;
+    anyhow::ensure!(
+        !generator.shifted && !generator.shifted_queues,
+        "the shifted split is never used for training or model selection: drop --shifted / --shifted-queues"
+    );
+    let sims = if generator.broad {
+        broad_training_scenes(args.count, args.seed, args.goal_scenes)?
+    } else {
+        training_scenes(args.count, args.seed, args.goal_scenes)?
+    };
     let train = samples(&sims, &labels, &cfg, args.train_seed)?;
     let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
-    eprintln!("built {} samples ({rows} hypotheses) in {:.1} s", train.len(), t0.elapsed().as_secs_f64());
-    let val = grounding_scenes(args.val_seed, args.val_count, "ground_val_")?;
+    eprintln!(
+        "built {} samples ({rows} hypotheses; {}) in {:.1} s",
+        train.len(),
+        generator.describe(),
+        t0.elapsed().as_secs_f64()
+    );
+    let val = grounding_scenes_with(&generator.grounding(), args.val_seed, args.val_count, "ground_val_")?;
     let val_texts = encode_all(&encoder, &val.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
     let val_prep = val.iter().map(|s| Prepared::new(s, &labels, &cfg)).collect::<Result<Vec<_>, _>>()?;
     let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();

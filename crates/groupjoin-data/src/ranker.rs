@@ -8,16 +8,17 @@ use std::collections::HashMap;
 
 use groupjoin_geometry::Person;
 use groupjoin_ranker::features::scene_features;
+use groupjoin_ranker::local::{LOCAL_CONTEXT, local_indices};
 use groupjoin_ranker::train::Sample;
 use groupjoin_ranker::{
     Config, GeoEncoder, LandmarkInput, Ranking, SceneFeatures, SceneInput, TextFeatures, ranking_viewpoint,
 };
 use groupjoin_scene::{Scene, Topology};
 use groupjoin_sim::language;
-use groupjoin_sim::{SimParams, Simulated, detailed_at};
+use groupjoin_sim::{SimParams, Simulated, Split, detailed_at};
 use groupjoin_text::{EmbeddingCache, TextEncoder};
-use rand::SeedableRng;
 use rand::seq::IndexedRandom;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::Result;
@@ -116,6 +117,52 @@ pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Ve
     Ok(sims)
 }
 
+/// The broad generator's training scenes (its in-distribution split): `count` grounding
+/// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1.
+///
+/// # Errors
+/// The simulator's.
+pub fn broad_training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Vec<Simulated>> {
+    let mut sims = grounding_scenes_with(&SimParams::broad_grounding(Split::InDistribution), seed, count, "ground_")?;
+    let params = SimParams::broad(Split::InDistribution);
+    for i in 0..goal_scenes {
+        sims.push(detailed_at(1, i, "sim_", &params)?);
+    }
+    Ok(sims)
+}
+
+/// The people a training scene is seen through: all of them, or, in a crowd of more
+/// than [`LOCAL_CONTEXT`], the true group and the people nearest to it, as the pipeline
+/// ranks a crowd's candidates in their local scenes.
+fn training_people(people: Vec<Person>, truth: &[u32]) -> Vec<Person> {
+    if people.len() <= LOCAL_CONTEXT {
+        return people;
+    }
+    local_indices(&people, truth).into_iter().map(|i| people[i]).collect()
+}
+
+/// Two negatives one member off the truth, the hardest there are: without one member
+/// (a queue's tail, or anyone), and with the nearest non-member added.
+fn one_off(rng: &mut ChaCha8Rng, truth: &[u32], people: &[Person]) -> Vec<Vec<u32>> {
+    let mut out = Vec::new();
+    if truth.len() >= 3 {
+        let drop = if rng.random_bool(0.5) { truth.len() - 1 } else { rng.random_range(0..truth.len()) };
+        out.push(truth.iter().enumerate().filter(|(i, _)| *i != drop).map(|(_, id)| *id).collect());
+    }
+    let members: Vec<&Person> = people.iter().filter(|p| truth.contains(&p.id)).collect();
+    let nearest = people
+        .iter()
+        .filter(|p| !truth.contains(&p.id))
+        .map(|p| (members.iter().map(|m| (m.position - p.position).norm()).fold(f64::INFINITY, f64::min), p.id))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((_, id)) = nearest {
+        let mut h = truth.to_vec();
+        h.push(id);
+        out.push(h);
+    }
+    out
+}
+
 /// An instruction for another group of the scene, or for another kind of group at
 /// another landmark when there is none.
 fn mismatched_instruction(rng: &mut ChaCha8Rng, sim: &Simulated) -> String {
@@ -146,7 +193,9 @@ fn training_hypotheses(rng: &mut ChaCha8Rng, truth: &[u32], people: &[Person]) -
         x
     };
     let distance = |a: u32, b: u32| (pos[&a] - pos[&b]).norm();
-    for n in negatives(rng, truth, &ids, distance, PERTURBED_NEGATIVES, MIN_NEGATIVE_GAP) {
+    let mut perturbed = one_off(rng, truth, people);
+    perturbed.extend(negatives(rng, truth, &ids, distance, PERTURBED_NEGATIVES, MIN_NEGATIVE_GAP));
+    for n in perturbed {
         let key = sorted(&n);
         if !hyps.iter().any(|h| sorted(h) == key) {
             hyps.push(n);
@@ -171,9 +220,11 @@ pub fn samples(sims: &[Simulated], labels: &Labels<'_>, cfg: &Config, seed: u64)
     let mut out = Vec::with_capacity(sims.len());
     for (k, s) in sims.iter().enumerate() {
         let truth = &s.scene.truth.as_ref().expect("simulated scenes have truth").group;
-        let people = s.scene.persons()?;
+        let everyone = s.scene.persons()?;
+        // The view is the whole scene's, as the pipeline turns it before cutting a crowd.
+        let robot = ranking_viewpoint(s.scene.robot.pose(), &everyone, &s.scene.instruction);
+        let people = training_people(everyone, truth);
         let landmarks = labels.landmarks(&s.scene)?;
-        let robot = ranking_viewpoint(s.scene.robot.pose(), &people, &s.scene.instruction);
         let input = SceneInput { robot, people: &people, landmarks: &landmarks };
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
         let hyps = training_hypotheses(&mut rng, truth, &people)?;
@@ -237,6 +288,7 @@ impl Prepared {
     pub fn linked(&self) -> Result<Self> {
         let candidates = groupjoin_partition::with_single_linkage(self.candidates.clone(), &self.people);
         let candidates = groupjoin_partition::with_chains(candidates, &self.people);
+        let candidates = groupjoin_partition::with_attending(candidates, &self.people);
         self.with_candidates(candidates)
     }
 

@@ -35,6 +35,10 @@ pub struct TrainOptions {
     pub seed: u64,
     /// Directory for `epoch_N.safetensors` checkpoints and `log.jsonl`.
     pub run_dir: PathBuf,
+    /// Weights to start from instead of the random initialisation (fine-tuning), as a
+    /// safetensors file of the same variables; a checkpoint in `run_dir` still wins
+    /// (default: `None`).
+    pub init: Option<PathBuf>,
 }
 
 impl TrainOptions {
@@ -48,6 +52,7 @@ impl TrainOptions {
             final_lr_fraction: 0.1,
             seed: 7,
             run_dir: run_dir.into(),
+            init: None,
         }
     }
 
@@ -235,6 +240,10 @@ where
     opts.validate()?;
     std::fs::create_dir_all(&opts.run_dir).map_err(NnError::io(&opts.run_dir))?;
     let start = resume(varmap, opts)?;
+    if let (0, Some(file)) = (start, &opts.init) {
+        varmap.load(file).map_err(|source| NnError::Weights { file: file.clone(), source })?;
+        eprintln!("starting from {}", file.display());
+    }
     let params = ParamsAdamW { lr: opts.learning_rate, weight_decay: opts.weight_decay, ..Default::default() };
     let mut opt = AdamW::new(varmap.all_vars(), params)?;
     let mut history = Vec::new();

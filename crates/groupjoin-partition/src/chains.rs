@@ -22,11 +22,16 @@ pub struct ChainParams {
     /// the corner of an L-shaped queue turns 90 degrees; people facing each other, 180
     /// degrees apart, are a conversation, not a queue).
     pub turn: f64,
+    /// Largest bend, radians, where a line goes on through someone whose own facing does
+    /// not lead on (unknown, or a glance at a phone beyond `cone`): the person ahead of
+    /// them must lie this close to the direction from their follower to them (default
+    /// `0.6`, about 34 degrees).
+    pub continuation: f64,
 }
 
 impl Default for ChainParams {
     fn default() -> Self {
-        Self { min_gap: 0.25, max_gap: 1.9, cone: 0.85, turn: 2.1 }
+        Self { min_gap: 0.25, max_gap: 1.9, cone: 0.85, turn: 2.1, continuation: 0.6 }
     }
 }
 
@@ -98,11 +103,79 @@ fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
             best_follower[*j] = Some((i, *c));
         }
     }
-    ahead
+    let mut linked: Vec<Option<usize>> = ahead
         .iter()
         .enumerate()
         .map(|(i, a)| a.and_then(|(j, _)| (best_follower[j].map(|(f, _)| f) == Some(i)).then_some(j)))
-        .collect()
+        .collect();
+    // A line goes on through people whose facing does not say where it goes; each pass
+    // extends every chain by at most one person.
+    for _ in 0..3 {
+        if !continue_lines(people, params, &mut linked) {
+            break;
+        }
+    }
+    linked
+}
+
+/// Links each person who has a follower but nobody ahead to the person standing where
+/// the line, from the follower through them, goes on. True when any link was added.
+fn continue_lines(people: &[Person], params: &ChainParams, linked: &mut [Option<usize>]) -> bool {
+    let mut follower: Vec<Option<usize>> = vec![None; people.len()];
+    for (i, a) in linked.iter().enumerate() {
+        if let Some(j) = a {
+            follower[*j] = Some(i);
+        }
+    }
+    let mut added = false;
+    for i in 0..people.len() {
+        let Some(f) = follower[i] else { continue };
+        if linked[i].is_some() {
+            continue;
+        }
+        let Some(line) = heading_of(&(people[i].position - people[f].position)) else { continue };
+        let mut best: Option<(usize, f64)> = None;
+        for (j, q) in people.iter().enumerate() {
+            let d = q.position - people[i].position;
+            let dist = d.norm();
+            if j == i || follower[j].is_some() || dist < params.min_gap || dist > params.max_gap {
+                continue;
+            }
+            let Some(dir) = heading_of(&d) else { continue };
+            let bend = angle_between(line, dir);
+            if bend > params.continuation || q.yaw.is_some_and(|qy| angle_between(qy, dir) > params.turn) {
+                continue;
+            }
+            let cost = dist * (1.0 + bend);
+            if best.is_none_or(|(_, c)| cost < c) {
+                best = Some((j, cost));
+            }
+        }
+        if let Some((j, _)) = best
+            && !reaches(linked, j, i)
+        {
+            linked[i] = Some(j);
+            follower[j] = Some(i);
+            added = true;
+        }
+    }
+    added
+}
+
+/// Whether following `linked` from `from` reaches `to` (a link to `to`'s own chain
+/// would close a loop).
+fn reaches(linked: &[Option<usize>], from: usize, to: usize) -> bool {
+    let mut at = from;
+    for _ in 0..linked.len() {
+        if at == to {
+            return true;
+        }
+        match linked[at] {
+            Some(next) => at = next,
+            None => return false,
+        }
+    }
+    true
 }
 
 #[cfg(test)]
@@ -132,6 +205,25 @@ mod tests {
         assert!(chains.contains(&vec![1, 2, 3, 4, 7, 9]), "{chains:?}");
         assert!(chains.contains(&vec![1, 2, 3, 4, 7]), "the head-anchored parts too");
         assert!(chains.iter().all(|c| !c.contains(&5)), "{chains:?}");
+    }
+
+    #[test]
+    fn a_line_goes_on_through_unknown_facings_and_phones() {
+        // Head 0 at the origin facing +x; 2 has no facing and 3 looks at a phone, 70
+        // degrees off: the line still runs through them.
+        let mut people = vec![
+            at(0, 0.0, 0.0, 0.0),
+            at(1, -0.8, 0.0, 0.0),
+            Person::new(2, Point2::new(-1.7, 0.05), None),
+            at(3, -2.5, 0.0, 1.2),
+            at(4, -3.4, 0.1, 0.0),
+        ];
+        let chains = queue_chains(&people, &ChainParams::default());
+        assert!(chains.contains(&vec![0, 1, 2, 3, 4]), "{chains:?}");
+        // Someone standing aside of the line's direction is not its continuation.
+        people[2] = Person::new(2, Point2::new(-1.7, -1.0), None);
+        let chains = queue_chains(&people, &ChainParams::default());
+        assert!(chains.iter().all(|c| !c.contains(&2)), "{chains:?}");
     }
 
     #[test]

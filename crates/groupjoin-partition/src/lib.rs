@@ -40,15 +40,19 @@
 //! each other than their own members are hard to separate, and the instruction does not
 //! steer the proposals; that is the ranker's job.
 
+pub mod attending;
 pub mod chains;
 mod error;
 pub mod linkage;
 mod params;
 pub mod spectral;
 
+pub use attending::{AttendingParams, attending_core};
 pub use chains::{ChainParams, queue_chains};
 pub use error::{PartitionError, Result};
-pub use linkage::{pipeline_candidates, single_linkage, spectral_and_linkage, with_chains, with_single_linkage};
+pub use linkage::{
+    pipeline_candidates, single_linkage, spectral_and_linkage, with_attending, with_chains, with_single_linkage,
+};
 pub use params::{Affinity, HypothesisParams, ValidHypothesisParams};
 pub use spectral::{Hypothesis, HypothesisSet};
 

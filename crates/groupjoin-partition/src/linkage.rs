@@ -90,13 +90,24 @@ pub fn with_chains(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec
     append_new(candidates, crate::queue_chains(people, &crate::ChainParams::default()))
 }
 
+/// `candidates` followed by each one's [`crate::attending_core`] (default
+/// [`crate::AttendingParams`]) not already among them, compared as sets: at most twice
+/// as many.
+pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
+    let params = crate::AttendingParams::default();
+    let cores: Vec<Vec<PersonId>> =
+        candidates.iter().filter_map(|c| crate::attending_core(c, people, &params)).collect();
+    append_new(candidates, cores)
+}
+
 /// The candidates the end-to-end pipeline ranks: the spectral hypotheses of `params`,
-/// then the new single-linkage merges, then the new queue chains.
+/// then the new single-linkage merges, then the new queue chains, then every one's core
+/// of members attending together ([`with_attending`]).
 ///
 /// # Errors
 /// As [`ValidHypothesisParams::generate`].
 pub fn pipeline_candidates(params: &ValidHypothesisParams, people: &[Person]) -> Result<Vec<Vec<PersonId>>> {
-    Ok(with_chains(spectral_and_linkage(params, people)?, people))
+    Ok(with_attending(with_chains(spectral_and_linkage(params, people)?, people), people))
 }
 
 /// The spectral hypotheses of `params` followed by the new single-linkage merges (the

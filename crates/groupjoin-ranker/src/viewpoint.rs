@@ -17,7 +17,7 @@ const SIDE_WORDS: [&str; 6] = ["left", "right", "lefthand", "righthand", "leftmo
 /// Phrases that do, matched on the lower-cased words joined by single spaces: "behind"
 /// or "in front of" alone usually place a group by a landmark ("in front of the stage",
 /// "line up behind the couple"), not by the robot.
-const RELATIVE_PHRASES: [&str; 16] = [
+const RELATIVE_PHRASES: [&str; 18] = [
     "behind you",
     "behind me",
     "behind us",
@@ -34,6 +34,8 @@ const RELATIVE_PHRASES: [&str; 16] = [
     "beside me",
     "in front",
     "at your",
+    "turn around",
+    "turn round",
 ];
 
 /// Whether `instruction` refers to places relative to the robot's heading ("the queue on
@@ -89,6 +91,7 @@ mod tests {
         assert!(!is_egocentric("Please line up behind the couple waiting at the kiosk."));
         assert!(is_egocentric("Join the people in front of you."));
         assert!(is_egocentric("Join the queue straight ahead."));
+        assert!(is_egocentric("Turn around and join the crowd."));
     }
 
     #[test]

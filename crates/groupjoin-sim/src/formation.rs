@@ -14,6 +14,8 @@ use groupjoin_geometry::math::{Point2, Vector2, heading_of};
 use groupjoin_scene::Topology;
 use rand::{Rng, RngExt};
 
+use crate::families::Family;
+
 /// One generated formation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Formation {
@@ -27,6 +29,8 @@ pub struct Formation {
     pub focal: Option<Point2>,
     /// The outline of the formation's landmark (service point, fixture, stage).
     pub landmark: Vec<Point2>,
+    /// The shape family it was drawn from.
+    pub family: Family,
 }
 
 impl Formation {
@@ -39,6 +43,7 @@ impl Formation {
             joiner: Pose2::new(p(&self.joiner.position()).x, p(&self.joiner.position()).y, self.joiner.yaw + pose.yaw),
             focal: self.focal.as_ref().map(p),
             landmark: self.landmark.iter().map(p).collect(),
+            family: self.family,
         }
     }
 
@@ -73,7 +78,12 @@ pub fn queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
     let front = rng.random_range(0.5..0.8);
     let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
-    Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark }
+    let family = match shape {
+        0..6 => Family::StraightQueue,
+        6..8 => Family::CurvedQueue,
+        _ => Family::LQueue,
+    };
+    Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark, family }
 }
 
 /// A queue of a shape family the default generator never makes, for the shifted split:
@@ -122,7 +132,8 @@ pub fn shifted_queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation 
     let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
     let front = rng.random_range(0.5..0.8);
     let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
-    Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark }
+    let family = if snake { Family::SnakeQueue } else { Family::ZigZagQueue };
+    Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark, family }
 }
 
 /// A conversation of `members` (2..=9) on an arc of a circle facing its centre: a closed
@@ -155,7 +166,14 @@ pub fn conversation<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     let dist = radius + rng.random_range(1.2..2.0);
     let size = rng.random_range(0.4..0.9);
     let landmark = rect(Point2::new(dist * away.cos(), dist * away.sin()), size, size, away);
-    Formation { topology: Topology::Conversation, members: members_out, joiner, focal: None, landmark }
+    let family = if closed {
+        Family::Circle
+    } else if members == 2 && kind < 5 {
+        Family::Pair
+    } else {
+        Family::Arc
+    };
+    Formation { topology: Topology::Conversation, members: members_out, joiner, focal: None, landmark, family }
 }
 
 /// An audience facing a focal point: one to three arcs or straight rows with variable
@@ -203,7 +221,8 @@ pub fn audience<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     }
     let (depth, width) = (rng.random_range(0.6..1.2), rng.random_range(1.0..2.5));
     let landmark = rect(Point2::new(-depth / 2.0 + 0.3, 0.0), depth, width, 0.0);
-    Formation { topology: Topology::Audience, members: out, joiner, focal: Some(Point2::origin()), landmark }
+    let family = if arc { Family::Arcs } else { Family::Rows };
+    Formation { topology: Topology::Audience, members: out, joiner, focal: Some(Point2::origin()), landmark, family }
 }
 
 /// A rectangle centred at `c`, `w` along its own x axis (rotated by `yaw`) and `h`

@@ -345,12 +345,48 @@ pub enum Cue {
     Largest,
     /// The group with clearly the fewest people.
     Smallest,
+    /// The only group of its size, named by its count ("the line of six"); broad
+    /// language only ([`crate::phrasing`]).
+    Count,
+    /// The only group behind the robot ("the queue behind you"); broad language only.
+    Behind,
+    /// A queue named by what its landmark serves ("I'd like a coffee"); broad language
+    /// only.
+    Errand,
 }
 
 impl Cue {
     /// Every cue.
-    pub const ALL: [Cue; 8] =
-        [Cue::Landmark, Cue::Topology, Cue::Left, Cue::Right, Cue::Nearest, Cue::Farthest, Cue::Largest, Cue::Smallest];
+    pub const ALL: [Cue; 11] = [
+        Cue::Landmark,
+        Cue::Topology,
+        Cue::Left,
+        Cue::Right,
+        Cue::Nearest,
+        Cue::Farthest,
+        Cue::Largest,
+        Cue::Smallest,
+        Cue::Count,
+        Cue::Behind,
+        Cue::Errand,
+    ];
+
+    /// The snake-case name, as serialised.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Cue::Landmark => "landmark",
+            Cue::Topology => "topology",
+            Cue::Left => "left",
+            Cue::Right => "right",
+            Cue::Nearest => "nearest",
+            Cue::Farthest => "farthest",
+            Cue::Largest => "largest",
+            Cue::Smallest => "smallest",
+            Cue::Count => "count",
+            Cue::Behind => "behind",
+            Cue::Errand => "errand",
+        }
+    }
 }
 
 /// What a referring instruction can use of one group, in the robot's frame.
@@ -460,6 +496,9 @@ pub fn referring<R: Rng + ?Sized>(rng: &mut R, groups: &[GroupView], cue: Cue) -
             rng,
             &["Join the smallest {n}.", "Join the {n} with the fewest people.", "Join the little {n}."],
         ),
+        Cue::Count | Cue::Behind | Cue::Errand => {
+            return crate::phrasing::instruction(rng, crate::phrasing::Split::InDistribution, groups, cue);
+        }
     };
     template.replace("{n}", noun).replace("{s}", subject).replace("{v}", verb)
 }

@@ -28,13 +28,15 @@
 //! # Ok::<(), groupjoin_sim::SimError>(())
 //! ```
 
+pub mod families;
 pub mod formation;
 pub mod language;
+pub mod phrasing;
 
 use std::f64::consts::PI;
 use std::path::Path;
 
-use groupjoin_geometry::math::{Point2, heading_of};
+use groupjoin_geometry::math::{Point2, Vector2, heading_of};
 use groupjoin_geometry::{Obstacle, Pose2};
 use groupjoin_scene::{LandmarkSpec, ObstacleSpec, PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth, XY};
 use rand::seq::SliceRandom;
@@ -42,8 +44,10 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+pub use crate::families::{Family, Variation};
 use crate::formation::Formation;
 use crate::language::LandmarkKind;
+pub use crate::phrasing::Split;
 
 /// Everything that can go wrong simulating.
 #[derive(Debug, thiserror::Error)]
@@ -104,8 +108,69 @@ pub struct SimParams {
     /// How instructions pick out the target (default: [`Instructions::Landmark`]).
     pub instructions: Instructions,
     /// The target queue's shape family (default: [`QueueFamily::Standard`]); distractor
-    /// queues are always standard.
+    /// queues are always standard. Not read when `breadth` is set.
     pub queue_family: QueueFamily,
+    /// The broad generator (default: `None`, the first generator, whose scenes stay
+    /// exactly reproducible): formation families, crowds, neighbouring groups, the broad
+    /// language and typos ([`Breadth`]).
+    pub breadth: Option<Breadth>,
+}
+
+/// The broad generator's settings (grounding issue 12's domain randomisation). Every
+/// chance is per scene unless it says otherwise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Breadth {
+    /// The split: training families, templates and labels, or the held-out ones.
+    pub split: Split,
+    /// Queue spacing and phones.
+    pub variation: Variation,
+    /// Chance of a crowd: 10 to `max_crowd` more bystanders within 12 m (default `0.15`).
+    pub crowd: f64,
+    /// Most extra bystanders in a crowd (default `40`).
+    pub max_crowd: usize,
+    /// Most people in a scene (default `60`).
+    pub max_people: usize,
+    /// Chance of one or two bystanders right beside the target, or just behind a queue's
+    /// tail (default `0.35`).
+    pub near_bystanders: f64,
+    /// Chance that a queue target has one or two parallel queues at neighbouring counters
+    /// (default `0.3`).
+    pub parallel_queues: f64,
+    /// Chance that a conversation or audience target has a small conversation standing
+    /// 1.4 to 2.4 m beyond its edge (default `0.25`).
+    pub neighbour_groups: f64,
+    /// Share of people whose facing the tracker does not know (default `0.03`).
+    pub unknown_facing: f64,
+    /// Chance that an instruction has typing slips (default `0.1`; the shifted split
+    /// `0.2`).
+    pub typos: f64,
+    /// Chance that the robot faces a random direction rather than what it looks at
+    /// (default `0.5`).
+    pub random_heading: f64,
+}
+
+impl Breadth {
+    /// The defaults for `split`.
+    pub fn new(split: Split) -> Self {
+        Self {
+            split,
+            variation: Variation::default(),
+            crowd: 0.15,
+            max_crowd: 40,
+            max_people: 60,
+            near_bystanders: 0.35,
+            parallel_queues: 0.3,
+            neighbour_groups: 0.25,
+            unknown_facing: 0.03,
+            typos: if split == Split::Shifted { 0.2 } else { 0.1 },
+            random_heading: 0.5,
+        }
+    }
+
+    /// The families a target of `topology` is drawn from.
+    pub fn target_families(&self, topology: Topology) -> Vec<Family> {
+        Family::of(topology, self.split == Split::Shifted)
+    }
 }
 
 /// Shape families of the target queue, so that a whole family can be held out.
@@ -155,6 +220,7 @@ impl Default for SimParams {
             robot_view: RobotView::Target,
             instructions: Instructions::Landmark,
             queue_family: QueueFamily::Standard,
+            breadth: None,
         }
     }
 }
@@ -170,6 +236,19 @@ impl SimParams {
             instructions: Instructions::Referring,
             ..Self::default()
         }
+    }
+
+    /// Goal-prediction scenes of the broad generator: up to three distractor groups and
+    /// six bystanders, plus [`Breadth::new`]`(split)`.
+    pub fn broad(split: Split) -> Self {
+        Self { max_distractors: 3, max_bystanders: 6, breadth: Some(Breadth::new(split)), ..Self::default() }
+    }
+
+    /// Grounding scenes of the broad generator: one to four distractor groups and up to
+    /// six bystanders, the robot looking at the whole scene, referring instructions, plus
+    /// [`Breadth::new`]`(split)`.
+    pub fn broad_grounding(split: Split) -> Self {
+        Self { max_distractors: 4, max_bystanders: 6, breadth: Some(Breadth::new(split)), ..Self::grounding() }
     }
 }
 
@@ -195,6 +274,8 @@ pub struct Simulated {
     pub cues: Vec<language::Cue>,
     /// The cue the instruction uses.
     pub cue: language::Cue,
+    /// The target's formation family.
+    pub family: Family,
 }
 
 impl SimParams {
@@ -217,6 +298,25 @@ impl SimParams {
         }
         if self.min_distractors > self.max_distractors {
             return bad("min_distractors", "must not exceed max_distractors");
+        }
+        if let Some(b) = &self.breadth {
+            let chances = [
+                ("breadth.crowd", b.crowd),
+                ("breadth.near_bystanders", b.near_bystanders),
+                ("breadth.parallel_queues", b.parallel_queues),
+                ("breadth.neighbour_groups", b.neighbour_groups),
+                ("breadth.unknown_facing", b.unknown_facing),
+                ("breadth.typos", b.typos),
+                ("breadth.random_heading", b.random_heading),
+                ("breadth.variation.phones", b.variation.phones),
+            ];
+            if let Some((name, _)) = chances.iter().find(|(_, p)| !(0.0..=1.0).contains(p)) {
+                return bad(name, "must be a chance in [0, 1]");
+            }
+            let v = &b.variation;
+            if !(v.min_spacing >= 0.3 && v.min_spacing < v.max_spacing && v.max_spacing <= 3.0) {
+                return bad("breadth.variation", "needs 0.3 <= min_spacing < max_spacing <= 3");
+            }
         }
         Ok(())
     }
@@ -278,23 +378,30 @@ pub fn simulate_detailed<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, name:
     params.check()?;
     // The topology is drawn once, so that rejections do not skew the mix.
     let topology = *language::pick(rng, &params.topologies);
+    // So is the broad generator's target family.
+    let family = params.breadth.as_ref().map(|b| *language::pick(rng, &b.target_families(topology)));
     for _ in 0..params.max_attempts {
-        if let Some(scene) = attempt(rng, params, topology, name) {
+        if let Some(scene) = attempt(rng, params, (topology, family), name) {
             return Ok(scene);
         }
     }
     Err(SimError::NoScene { attempts: params.max_attempts })
 }
 
-fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, name: &str) -> Option<Simulated> {
-    let kind = language::pick(rng, language::landmarks(topology));
+fn attempt<R: Rng + ?Sized>(
+    rng: &mut R,
+    params: &SimParams,
+    (topology, family): (Topology, Option<Family>),
+    name: &str,
+) -> Option<Simulated> {
+    let kind = pick_kind(rng, params, topology);
     let place = Pose2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-PI..PI));
-    let target = match (topology, params.queue_family) {
-        (Topology::Queue, QueueFamily::Shifted) => {
-            let n = rng.random_range(2..=14);
-            formation::shifted_queue(rng, n)
+    let target = match (family, &params.breadth) {
+        (Some(family), Some(b)) => {
+            let n = families::random_size(rng, family);
+            families::generate(rng, family, n, &b.variation)
         }
-        _ => random_formation(rng, topology),
+        _ => draw_formation(rng, params, topology, true),
     }
     .placed(&place);
     let centre = target.centroid();
@@ -302,6 +409,9 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         Draft { groups: vec![(target, kind)], bystanders: Vec::new(), obstacles: Vec::new(), specs: Vec::new() };
     if !formation_fits(&draft, 0) {
         return None;
+    }
+    if let Some(b) = &params.breadth {
+        add_neighbours(rng, params, b, &mut draft, &place);
     }
     add_distractors(rng, params, &mut draft, centre);
     if draft.groups.len() < 1 + params.min_distractors {
@@ -316,6 +426,13 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
     }
     let joiner = draft.groups[0].0.joiner;
     add_bystanders(rng, params, &mut draft, centre, &joiner);
+    if let Some(b) = &params.breadth {
+        add_near_bystanders(rng, b, &mut draft, &joiner);
+        add_crowd(rng, b, &mut draft, centre, &joiner);
+        if draft.people().count() > b.max_people {
+            return None;
+        }
+    }
     add_obstacles(rng, params, &mut draft, centre, &joiner)?;
     add_noise(rng, params, &mut draft)?;
     let robot = place_robot(rng, params, &draft, centre)?;
@@ -342,7 +459,34 @@ fn attempt<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology,
         return None;
     }
     let judge = scene.judge().ok()?;
-    judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue })
+    let family = draft.groups[0].0.family;
+    judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue, family })
+}
+
+/// A landmark kind for a group of `topology`: the first generator's pool, or the split's.
+fn pick_kind<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology) -> &'static LandmarkKind {
+    match &params.breadth {
+        None => language::pick(rng, language::landmarks(topology)),
+        Some(b) => language::pick::<&LandmarkKind, R>(rng, &phrasing::landmarks(b.split, topology)),
+    }
+}
+
+/// A formation of `topology`: the first generator's (with its queue family for the
+/// target), or, with breadth, one of the training families (for the groups around the
+/// target, whose family the scene drew up front).
+fn draw_formation<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology, target: bool) -> Formation {
+    match (&params.breadth, topology, params.queue_family) {
+        (Some(b), ..) => {
+            let family = *language::pick(rng, &Family::of(topology, false));
+            let n = families::random_size(rng, family);
+            families::generate(rng, family, n, &b.variation)
+        }
+        (None, Topology::Queue, QueueFamily::Shifted) if target => {
+            let n = rng.random_range(2..=14);
+            formation::shifted_queue(rng, n)
+        }
+        _ => random_formation(rng, topology),
+    }
 }
 
 /// Distractor groups 4.5 to 8 m from the target, each at a landmark of its own, clear of
@@ -352,15 +496,15 @@ fn add_distractors<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut
     for _ in 0..wanted {
         for _ in 0..20 {
             let t = Topology::ALL[rng.random_range(0..Topology::COUNT)];
-            let k = language::pick(rng, language::landmarks(t));
+            let k = pick_kind(rng, params, t);
             if draft.groups.iter().any(|(_, used)| used.label == k.label) {
                 continue;
             }
             let bearing = rng.random_range(0.0..std::f64::consts::TAU);
-            let dist = rng.random_range(4.5..8.0);
+            let dist = if params.breadth.is_some() { rng.random_range(3.5..9.0) } else { rng.random_range(4.5..8.0) };
             let at =
                 Pose2::new(centre.x + dist * bearing.cos(), centre.y + dist * bearing.sin(), rng.random_range(-PI..PI));
-            let f = random_formation(rng, t).placed(&at);
+            let f = draw_formation(rng, params, t, false).placed(&at);
             let far = f.members.iter().all(|m| draft.clear_of_people(&m.0, 1.8))
                 && f.landmark.iter().all(|v| draft.clear_of_people(v, 1.0))
                 && draft
@@ -443,7 +587,133 @@ fn add_noise<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut Draft
     for b in draft.bystanders.iter_mut() {
         *b = jitter(*b, rng);
     }
+    if let Some(b) = &params.breadth {
+        let people = draft.groups.iter_mut().flat_map(|(f, _)| f.members.iter_mut()).chain(draft.bystanders.iter_mut());
+        for m in people {
+            if rng.random_bool(b.unknown_facing) {
+                m.1 = f64::NAN;
+            }
+        }
+    }
     Some(())
+}
+
+/// Groups standing close to the target: parallel queues at neighbouring counters beside
+/// a queue, or a small conversation just beyond a conversation's or an audience's edge.
+fn add_neighbours<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, b: &Breadth, draft: &mut Draft, place: &Pose2) {
+    let target = draft.groups[0].0.clone();
+    let (chance, count) = match target.topology {
+        Topology::Queue => (b.parallel_queues, rng.random_range(1..=2)),
+        _ => (b.neighbour_groups, 1),
+    };
+    if !rng.random_bool(chance) {
+        return;
+    }
+    let c = target.centroid();
+    let radius = target.members.iter().map(|m| (m.0 - c).norm()).fold(0.0, f64::max);
+    for _ in 0..count {
+        for _ in 0..10 {
+            let (t, at) = if target.topology == Topology::Queue {
+                let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let head =
+                    place.transform_point(&Point2::new(rng.random_range(-0.4..0.4), side * rng.random_range(1.2..2.6)));
+                (Topology::Queue, Pose2::new(head.x, head.y, place.yaw))
+            } else {
+                let a = rng.random_range(0.0..std::f64::consts::TAU);
+                let d = radius + rng.random_range(1.4..2.4) + 0.6;
+                (Topology::Conversation, Pose2::new(c.x + d * a.cos(), c.y + d * a.sin(), rng.random_range(-PI..PI)))
+            };
+            let k = pick_kind(rng, params, t);
+            if draft.groups.iter().any(|(_, used)| used.label == k.label) {
+                continue;
+            }
+            let family = if t == Topology::Queue {
+                *language::pick(rng, &[Family::StraightQueue, Family::CurvedQueue])
+            } else {
+                *language::pick(rng, &[Family::Pair, Family::TightPair, Family::Circle])
+            };
+            let n = if t == Topology::Queue { families::random_size(rng, family) } else { 3 };
+            let f = families::generate(rng, family, n, &b.variation).placed(&at);
+            let clear = f.members.iter().all(|m| draft.clear_of_people(&m.0, 0.8))
+                && f.landmark.iter().all(|v| draft.clear_of_people(v, 0.6))
+                && (f.joiner.position() - target.joiner.position()).norm() > 0.8;
+            if clear {
+                draft.groups.push((f, k));
+                break;
+            }
+        }
+    }
+}
+
+/// One or two bystanders right beside the target's members, or just behind a queue's
+/// tail (beyond the joining spot), as people stand in real venues. They do not attend
+/// with the group: each faces at least 70 degrees away from the way its members attend.
+fn add_near_bystanders<R: Rng + ?Sized>(rng: &mut R, b: &Breadth, draft: &mut Draft, joiner: &Pose2) {
+    if !rng.random_bool(b.near_bystanders) {
+        return;
+    }
+    let target = draft.groups[0].0.clone();
+    for _ in 0..rng.random_range(1..=2) {
+        for _ in 0..20 {
+            let (p, attending) = near_spot(rng, &target, joiner);
+            if draft.clear_of_people(&p, 0.55)
+                && (p - joiner.position()).norm() > 0.6
+                && draft.clear_of_obstacles(&p, 0.3)
+            {
+                let away = rng.random_range(1.2..PI) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                draft.bystanders.push((p, heading_of(&attending).unwrap_or(0.0) + away));
+                break;
+            }
+        }
+    }
+}
+
+/// A spot right beside `target` (or behind a queue's joining spot) and the direction the
+/// group attends in there.
+fn near_spot<R: Rng + ?Sized>(rng: &mut R, target: &Formation, joiner: &Pose2) -> (Point2, Vector2) {
+    let n = target.members.len();
+    let unit = |v: Vector2| v.try_normalize(1e-9).unwrap_or(Vector2::x());
+    let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+    if target.topology == Topology::Queue {
+        if rng.random_bool(0.5) {
+            let d = unit(joiner.position() - target.members[n - 1].0);
+            let p = joiner.position()
+                + d * rng.random_range(0.4..1.0)
+                + Vector2::new(-d.y, d.x) * rng.random_range(-0.7..0.7);
+            return (p, -d);
+        }
+        let i = rng.random_range(0..n);
+        let m = target.members[i].0;
+        let behind = if i + 1 < n { target.members[i + 1].0 } else { joiner.position() };
+        let along = unit(m - behind);
+        return (m + Vector2::new(-along.y, along.x) * side * rng.random_range(0.6..1.0), along);
+    }
+    let m = target.members[rng.random_range(0..n)].0;
+    let centre = target.focal.unwrap_or_else(|| target.centroid());
+    let out = unit(m - target.centroid());
+    (m + out * rng.random_range(0.6..1.0), centre - m)
+}
+
+/// A crowd: 10 to `max_crowd` more bystanders 1.5 to 12 m from the target.
+fn add_crowd<R: Rng + ?Sized>(rng: &mut R, b: &Breadth, draft: &mut Draft, centre: Point2, joiner: &Pose2) {
+    if !rng.random_bool(b.crowd) {
+        return;
+    }
+    for _ in 0..rng.random_range(10..=b.max_crowd.max(10)) {
+        if draft.people().count() >= b.max_people {
+            return;
+        }
+        for _ in 0..10 {
+            let p = centre + random_offset(rng, 1.5, 12.0);
+            if draft.clear_of_people(&p, 0.8)
+                && (p - joiner.position()).norm() > 0.9
+                && draft.clear_of_obstacles(&p, 0.4)
+            {
+                draft.bystanders.push((p, rng.random_range(-PI..PI)));
+                break;
+            }
+        }
+    }
 }
 
 /// The robot: 3 to 6 m from what it looks at (the target, or the middle of all groups),
@@ -459,7 +729,10 @@ fn place_robot<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &Draft, 
     for _ in 0..30 {
         let p = centre + random_offset(rng, 3.0, 6.0);
         if draft.clear_of_people(&p, 0.8) && draft.clear_of_obstacles(&p, params.robot_radius + 0.1) {
-            let yaw = heading_of(&(centre - p)).unwrap_or(0.0) + rng.random_range(-0.3..0.3);
+            let mut yaw = heading_of(&(centre - p)).unwrap_or(0.0) + rng.random_range(-0.3..0.3);
+            if params.breadth.as_ref().is_some_and(|b| rng.random_bool(b.random_heading)) {
+                yaw = rng.random_range(-PI..PI);
+            }
             return Some(RobotSpec {
                 x: p.x,
                 y: p.y,
@@ -504,32 +777,66 @@ fn instruct<R: Rng + ?Sized>(
     robot: &RobotSpec,
 ) -> (String, Vec<language::Cue>, language::Cue) {
     let kind = draft.groups[0].1;
+    if let Some(b) = &params.breadth {
+        return broad_instruction(rng, params, b, draft, groups, robot);
+    }
     match params.instructions {
         Instructions::Landmark => {
             (language::instruction(rng, topology, kind), vec![language::Cue::Landmark], language::Cue::Landmark)
         }
         Instructions::Referring => {
-            let eye = Pose2::new(robot.x, robot.y, robot.yaw);
-            let views: Vec<language::GroupView> = draft
-                .groups
-                .iter()
-                .zip(groups)
-                .map(|((f, k), g)| {
-                    let local = eye.inverse_transform_point(&f.centroid());
-                    language::GroupView {
-                        topology: g.topology,
-                        kind: k,
-                        size: f.members.len(),
-                        bearing: local.y.atan2(local.x),
-                        distance: local.coords.norm(),
-                    }
-                })
-                .collect();
+            let views = group_views(draft, groups, robot);
             let cues = language::cues(&views);
             let cue = *language::pick(rng, &cues);
             (language::referring(rng, &views, cue), cues, cue)
         }
     }
+}
+
+/// Every group as the robot sees it.
+fn group_views(draft: &Draft, groups: &[SimGroup], robot: &RobotSpec) -> Vec<language::GroupView> {
+    let eye = Pose2::new(robot.x, robot.y, robot.yaw);
+    draft
+        .groups
+        .iter()
+        .zip(groups)
+        .map(|((f, k), g)| {
+            let local = eye.inverse_transform_point(&f.centroid());
+            language::GroupView {
+                topology: g.topology,
+                kind: k,
+                size: f.members.len(),
+                bearing: local.y.atan2(local.x),
+                distance: local.coords.norm(),
+            }
+        })
+        .collect()
+}
+
+/// The broad language's instruction: a cue of [`phrasing::cues`] (or the landmark, for
+/// landmark instructions), a template of the split, and sometimes typing slips.
+fn broad_instruction<R: Rng + ?Sized>(
+    rng: &mut R,
+    params: &SimParams,
+    b: &Breadth,
+    draft: &Draft,
+    groups: &[SimGroup],
+    robot: &RobotSpec,
+) -> (String, Vec<language::Cue>, language::Cue) {
+    let views = group_views(draft, groups, robot);
+    let (cues, cue) = match params.instructions {
+        Instructions::Landmark => (vec![language::Cue::Landmark], language::Cue::Landmark),
+        Instructions::Referring => {
+            let cues = phrasing::cues(&views);
+            let cue = *language::pick(rng, &cues);
+            (cues, cue)
+        }
+    };
+    let mut text = phrasing::instruction(rng, b.split, &views, cue);
+    if rng.random_bool(b.typos) {
+        text = phrasing::with_typos(rng, &text, 0.3);
+    }
+    (text, cues, cue)
 }
 
 /// True when the members of group `g` stay clear of every obstacle and landmark.
@@ -551,7 +858,8 @@ fn person(id: u32, (p, yaw): (Point2, f64)) -> PersonSpec {
         id,
         x: Some(p.x),
         y: Some(p.y),
-        yaw: Some(groupjoin_geometry::math::normalize_angle(yaw)),
+        // NaN marks a facing the tracker does not know.
+        yaw: (!yaw.is_nan()).then(|| groupjoin_geometry::math::normalize_angle(yaw)),
         bbox: None,
         path: Vec::new(),
     }
@@ -563,10 +871,11 @@ fn person(id: u32, (p, yaw): (Point2, f64)) -> PersonSpec {
 /// # Errors
 /// [`SimError::Io`] naming the path, and [`simulate`]'s errors.
 pub fn write_dataset(dir: &Path, prefix: &str, count: usize, seed: u64, params: &SimParams) -> Result<()> {
-    write_dataset_with(dir, prefix, count, seed, params, |_| {})
+    write_dataset_with(dir, prefix, count, seed, params, |_, _| {})
 }
 
-/// As [`write_dataset`], calling `written(i)` after scene `i` (a progress bar).
+/// As [`write_dataset`], calling `written(i, &simulated)` after scene `i` (a progress
+/// bar, or a record of each scene's family and cue).
 ///
 /// # Errors
 /// As [`write_dataset`].
@@ -576,15 +885,15 @@ pub fn write_dataset_with(
     count: usize,
     seed: u64,
     params: &SimParams,
-    mut written: impl FnMut(usize),
+    mut written: impl FnMut(usize, &Simulated),
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io { path: dir.to_owned(), source })?;
     for i in 0..count {
-        let scene = scene_at(seed, i, prefix, params)?;
-        let path = dir.join(format!("{}.json", scene.name));
-        let text = serde_json::to_string(&scene).expect("a scene serialises");
+        let sim = detailed_at(seed, i, prefix, params)?;
+        let path = dir.join(format!("{}.json", sim.scene.name));
+        let text = serde_json::to_string(&sim.scene).expect("a scene serialises");
         std::fs::write(&path, text).map_err(|source| SimError::Io { path, source })?;
-        written(i);
+        written(i, &sim);
     }
     Ok(())
 }

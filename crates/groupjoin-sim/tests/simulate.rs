@@ -47,3 +47,51 @@ fn bad_parameters_are_errors() {
     let bad = SimParams { position_noise: f64::NAN, ..SimParams::default() };
     assert!(scene_at(1, 0, "x", &bad).is_err());
 }
+
+#[test]
+fn the_broad_generator_keeps_its_splits_apart() {
+    use groupjoin_sim::phrasing::{Split, landmarks};
+    use groupjoin_sim::{Family, detailed_at};
+    for split in [Split::InDistribution, Split::Shifted] {
+        let mut families = std::collections::HashSet::new();
+        for params in [SimParams::broad(split), SimParams::broad_grounding(split)] {
+            for i in 0..60 {
+                let sim = detailed_at(9, i, "b", &params).unwrap();
+                assert_eq!(sim, detailed_at(9, i, "b", &params).unwrap(), "scene {i} is not reproducible");
+                let scene = &sim.scene;
+                scene.validate().unwrap();
+                let truth = scene.truth.as_ref().unwrap();
+                let j = truth.joiner.unwrap();
+                assert!(scene.judge().unwrap().judge(&Pose2::new(j.x, j.y, j.yaw)).pose(), "{i}: joiner invalid");
+                assert_eq!(sim.family.held_out(), split == Split::Shifted, "{i}: {:?}", sim.family);
+                assert_eq!(sim.family.topology(), truth.topology);
+                families.insert(sim.family);
+                let label = &scene.landmarks[0].label;
+                assert!(landmarks(split, truth.topology).iter().any(|k| k.label == label), "{split:?}: {label}");
+                assert!((4..=60).contains(&scene.people.len()), "{} people", scene.people.len());
+            }
+        }
+        let expected = Family::ALL.iter().filter(|f| f.held_out() == (split == Split::Shifted)).count();
+        assert!(families.len() + 2 >= expected, "{split:?}: only {families:?}");
+    }
+}
+
+#[test]
+fn broad_scenes_have_crowds_unknown_facings_and_close_bystanders() {
+    use groupjoin_sim::phrasing::Split;
+    let params = SimParams::broad_grounding(Split::InDistribution);
+    let scenes: Vec<_> = (0..150).map(|i| scene_at(4, i, "c", &params).unwrap()).collect();
+    assert!(scenes.iter().any(|s| s.people.len() > 32), "no crowd");
+    assert!(scenes.iter().any(|s| s.people.iter().any(|p| p.yaw.is_none())), "no unknown facing");
+    // Someone outside the target within a metre of a member, in a fair share of scenes.
+    let close = scenes
+        .iter()
+        .filter(|s| {
+            let group = &s.truth.as_ref().unwrap().group;
+            let pos = |p: &groupjoin_scene::PersonSpec| p.position().unwrap();
+            let (members, others): (Vec<_>, Vec<_>) = s.people.iter().partition(|p| group.contains(&p.id));
+            others.iter().any(|o| members.iter().any(|m| (pos(o) - pos(m)).norm() < 1.0))
+        })
+        .count();
+    assert!(close >= 20, "{close} of 150 scenes with a close bystander");
+}

@@ -1,0 +1,70 @@
+//! Which simulator a command's scenes come from: the first generator, the broad one
+//! (issue 12's domain randomisation) or the broad one's shifted split.
+
+use groupjoin::sim::{QueueFamily, SimParams, Split};
+use groupjoin::social::Topology;
+
+/// The generator flags shared by `simulate`, `eval grounding` and `train`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub(crate) struct GeneratorArgs {
+    /// The broad generator: formation families (queues of 2 to 20, 0.4 to 1.6 m apart,
+    /// curved and L-shaped; circles, arcs, pairs, tables; rows and arcs with gaps),
+    /// crowds of up to 60 people, parallel queues, bystanders at the target, unknown
+    /// facings, 400+ templates and typos. Its in-distribution half.
+    #[arg(long)]
+    pub(crate) broad: bool,
+    /// The broad generator's shifted split: held-out formation families (zig-zag and
+    /// snaking queues, table sides, rings), templates, landmark labels and activities,
+    /// and more typos. Never used for training or model selection.
+    #[arg(long, conflicts_with = "shifted_queues")]
+    pub(crate) shifted: bool,
+    /// The first generator with targets from the held-out queue families (zig-zag and
+    /// snaking), queues only for grounding.
+    #[arg(long)]
+    pub(crate) shifted_queues: bool,
+}
+
+impl GeneratorArgs {
+    /// The broad generator's split, `None` for the first generator.
+    pub(crate) fn split(&self) -> Option<Split> {
+        if self.shifted {
+            Some(Split::Shifted)
+        } else if self.broad {
+            Some(Split::InDistribution)
+        } else {
+            None
+        }
+    }
+
+    /// Settings for grounding scenes.
+    pub(crate) fn grounding(&self) -> SimParams {
+        match self.split() {
+            Some(split) => SimParams::broad_grounding(split),
+            None if self.shifted_queues => SimParams {
+                topologies: vec![Topology::Queue],
+                queue_family: QueueFamily::Shifted,
+                ..SimParams::grounding()
+            },
+            None => SimParams::grounding(),
+        }
+    }
+
+    /// Settings for goal-prediction scenes (the robot a few metres from its target).
+    pub(crate) fn goal(&self) -> SimParams {
+        match self.split() {
+            Some(split) => SimParams::broad(split),
+            None if self.shifted_queues => SimParams { queue_family: QueueFamily::Shifted, ..SimParams::default() },
+            None => SimParams::default(),
+        }
+    }
+
+    /// A name for reports.
+    pub(crate) fn describe(&self) -> &'static str {
+        match self.split() {
+            Some(Split::Shifted) => "broad generator, shifted split",
+            Some(Split::InDistribution) => "broad generator, in distribution",
+            None if self.shifted_queues => "first generator, held-out queue families",
+            None => "first generator",
+        }
+    }
+}

@@ -1,0 +1,91 @@
+//! Candidates without the people who attend elsewhere. A passer-by standing right behind
+//! an audience's back row, or someone on the phone beside a circle, is as close to the
+//! group as its members, so distance alone (the spectral cuts and single-linkage merges
+//! of the paper's section "Hypothesis Generation") keeps them in. Facing tells them
+//! apart: a member faces into the group or the way the others face.
+
+use groupjoin_geometry::math::{Point2, angle_between, heading_of};
+use groupjoin_geometry::{Person, PersonId};
+
+/// When a member is taken to attend with the others.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttendingParams {
+    /// Largest angle, radians, between a member's facing and the direction to the other
+    /// members' centroid (default `1.4`, 80 degrees).
+    pub inward: f64,
+    /// Largest angle, radians, between a member's facing and another's for the two to
+    /// face the same way (default `0.87`, 50 degrees); a member facing the same way as
+    /// at least half of the others (of known facing) attends with them.
+    pub along: f64,
+    /// Largest candidate pruned (default `24`: bigger ones are halves of a crowd).
+    pub max_size: usize,
+}
+
+impl Default for AttendingParams {
+    fn default() -> Self {
+        Self { inward: 1.4, along: 0.87, max_size: 24 }
+    }
+}
+
+/// Whether the member at `i` of `members` attends with the others: its facing is unknown,
+/// points into the group, or follows the facing of at least half of the others.
+fn attends(members: &[&Person], i: usize, params: &AttendingParams) -> bool {
+    let Some(yaw) = members[i].yaw else { return true };
+    let others: Vec<&Person> = members.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, p)| *p).collect();
+    let n = others.len() as f64;
+    let c = Point2::new(
+        others.iter().map(|p| p.position.x).sum::<f64>() / n,
+        others.iter().map(|p| p.position.y).sum::<f64>() / n,
+    );
+    if heading_of(&(c - members[i].position)).is_some_and(|to| angle_between(yaw, to) <= params.inward) {
+        return true;
+    }
+    let known: Vec<f64> = others.iter().filter_map(|p| p.yaw).collect();
+    let same = known.iter().filter(|&&a| angle_between(yaw, a) <= params.along).count();
+    !known.is_empty() && 2 * same >= known.len()
+}
+
+/// `candidate` (ids) without the members who attend elsewhere, when that leaves at
+/// least two and removes anyone; members sorted.
+pub fn attending_core(candidate: &[PersonId], people: &[Person], params: &AttendingParams) -> Option<Vec<PersonId>> {
+    if candidate.len() < 3 || candidate.len() > params.max_size {
+        return None;
+    }
+    let members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
+    let mut core: Vec<PersonId> =
+        (0..members.len()).filter(|&i| attends(&members, i, params)).map(|i| members[i].id).collect();
+    core.sort_unstable();
+    (core.len() >= 2 && core.len() < members.len()).then_some(core)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn at(id: u32, x: f64, y: f64, yaw: Option<f64>) -> Person {
+        Person::new(id, Point2::new(x, y), yaw)
+    }
+
+    #[test]
+    fn a_passer_by_behind_an_audience_row_is_pruned() {
+        // A row at x = 2 facing the focal point at the origin (-x), and a person right
+        // behind it facing away.
+        let mut people: Vec<Person> = (0..4).map(|i| at(i, 2.0, f64::from(i) * 0.7, Some(PI))).collect();
+        people.push(at(9, 2.7, 0.7, Some(0.3)));
+        let all: Vec<u32> = people.iter().map(|p| p.id).collect();
+        let p = AttendingParams::default();
+        assert_eq!(attending_core(&all, &people, &p), Some(vec![0, 1, 2, 3]));
+        // The row alone, and a circle facing its centre, lose nobody.
+        assert_eq!(attending_core(&[0, 1, 2, 3], &people, &p), None);
+        let circle: Vec<Person> = (0..5)
+            .map(|i| {
+                let a = f64::from(i) * 2.0 * PI / 5.0;
+                at(i, a.cos(), a.sin(), Some(a + PI))
+            })
+            .collect();
+        assert_eq!(attending_core(&[0, 1, 2, 3, 4], &circle, &p), None);
+        let unknown = [at(0, 0.0, 0.0, None), at(1, 1.0, 0.0, None), at(2, 0.5, 1.0, None)];
+        assert_eq!(attending_core(&[0, 1, 2], &unknown, &p), None);
+    }
+}
