@@ -12,7 +12,8 @@ use groupjoin::ranker::confidence::{Confidence, expected_calibration_error};
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
 use groupjoin::text::TextEncoder;
-use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes};
+use groupjoin::sim::{SimParams, Split};
+use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes_with};
 
 use crate::weights_or;
 
@@ -44,6 +45,10 @@ pub(crate) struct CalibrationArgs {
     /// Where calibration.json goes [default: the ranker's directory].
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The scenes' generator: `--broad` fits on the broad generator's validation scenes
+    /// and also reports on its shifted split (never fitted on). `--shifted` is refused.
+    #[command(flatten)]
+    generator: crate::generator::GeneratorArgs,
 }
 
 /// One ranked scene: the scores and whether the best candidate is exactly the truth.
@@ -60,7 +65,7 @@ fn rank_all(ranker: &Ranker, encoder: &TextEncoder, sims: &[Simulated], absent: 
     let cfg = ranker.model().config().clone();
     let sims: Vec<Simulated> = if absent {
         sims.iter()
-            .filter(|s| matches!(s.cue, Cue::Landmark | Cue::Topology))
+            .filter(|s| matches!(s.cue, Cue::Landmark | Cue::Topology | Cue::Errand))
             .map(|s| {
                 let mut s = s.clone();
                 let members = s.groups[0].members.clone();
@@ -111,7 +116,9 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     let dir = weights_or(args.ranker.as_deref(), "ranker");
     let ranker = Ranker::from_dir(&dir)?;
     let encoder = TextEncoder::from_dir(weights_or(args.text.as_deref(), "text-encoder"))?;
-    let val = grounding_scenes(args.seed, args.count, "ground_val_")?;
+    anyhow::ensure!(!args.generator.shifted, "calibration is never fitted on the shifted split: drop --shifted");
+    let params = args.generator.grounding();
+    let val = grounding_scenes_with(&params, args.seed, args.count, "ground_val_")?;
     let fit_set = rank_all(&ranker, &encoder, &val, false)?;
     let mut c = Confidence::default();
     let examples: Vec<([f64; 3], bool)> = fit_set.iter().map(|r| (c.features(&r.scores), r.exact)).collect();
@@ -121,18 +128,28 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     let k = ((args.false_no_fit * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
     c.no_fit_below = bests.get(k).copied().unwrap_or(f64::NEG_INFINITY);
 
-    let test = grounding_scenes(args.test_seed, args.test_count, "ground_test_")?;
+    let test = grounding_scenes_with(&params, args.test_seed, args.test_count, "ground_test_")?;
     let mut behind = test.clone();
     crate::grounding::turn_robots(&mut behind, std::f64::consts::PI);
-    let sets = [
+    let mut sets = vec![
         ("validation (fitted on)", fit_set),
         ("test", rank_all(&ranker, &encoder, &test, false)?),
         ("test, robot facing away", rank_all(&ranker, &encoder, &behind, false)?),
         ("test, target removed", rank_all(&ranker, &encoder, &test, true)?),
     ];
+    if args.generator.broad {
+        let shifted = SimParams::broad_grounding(Split::Shifted);
+        let shifted = grounding_scenes_with(&shifted, args.test_seed, args.test_count, "ground_shifted_")?;
+        sets.push(("shifted split", rank_all(&ranker, &encoder, &shifted, false)?));
+        sets.push(("shifted split, target removed", rank_all(&ranker, &encoder, &shifted, true)?));
+    }
     println!(
-        "Calibration (seed {} x {}; test seed {} x {}): {c:?}\n",
-        args.seed, args.count, args.test_seed, args.test_count
+        "Calibration ({}, seed {} x {}; test seed {} x {}): {c:?}\n",
+        args.generator.describe(),
+        args.seed,
+        args.count,
+        args.test_seed,
+        args.test_count
     );
     println!("| scenes | count | ECE (10 bins) | mean probability | exact | called no_group_fits |");
     println!("|---|---|---|---|---|---|");

@@ -67,6 +67,10 @@ pub(crate) enum EvalCommand {
         /// Sampling seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Also a row per target formation family, read from the `simulated.jsonl` that
+        /// `groupjoin simulate` writes beside the scenes.
+        #[arg(long)]
+        by_family: bool,
         #[command(flatten)]
         weights: WeightDirs,
     },
@@ -128,8 +132,16 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
             let variant = (count_instructions, &generator);
             crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
-        EvalCommand::Poses { scenes, results, method, samples, seed, weights } => {
-            eval_poses(&scenes, results.as_deref(), &method, samples, seed, &weights)
+        EvalCommand::Poses { scenes, results, method, samples, seed, by_family, weights } => {
+            let all = load_dir(&scenes)?;
+            let mut sets = vec![(String::new(), all.clone())];
+            if by_family {
+                sets.extend(by_families(&scenes, all)?);
+            }
+            for (suffix, set) in &sets {
+                eval_poses(set, suffix, results.as_deref(), &method, (samples, seed), &weights)?;
+            }
+            Ok(ExitCode::SUCCESS)
         }
         EvalCommand::Loo { data, write, model, weights } => eval_loo(&data, write.as_deref(), model, &weights),
         EvalCommand::ValidityMap { scenes, out } => validity_maps(&scenes, &out),
@@ -162,15 +174,35 @@ fn goal_predictor(weights: &WeightDirs) -> anyhow::Result<GoalPredictor> {
     })
 }
 
+/// The scenes split by their target's formation family (` [family]` as the label
+/// suffix), from `dir/simulated.jsonl`.
+fn by_families(dir: &Path, scenes: Vec<Scene>) -> anyhow::Result<Vec<(String, Vec<Scene>)>> {
+    let path = dir.join("simulated.jsonl");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("{} (written by groupjoin simulate)", path.display()))?;
+    let mut family = std::collections::HashMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("{}:{}", path.display(), i + 1))?;
+        let name = v["name"].as_str().with_context(|| format!("{}:{}: field name", path.display(), i + 1))?;
+        let f = v["family"].as_str().with_context(|| format!("{}:{}: field family", path.display(), i + 1))?;
+        family.insert(name.to_owned(), f.to_owned());
+    }
+    let mut groups: std::collections::BTreeMap<String, Vec<Scene>> = std::collections::BTreeMap::new();
+    for s in scenes {
+        if let Some(f) = family.get(&s.name) {
+            groups.entry(format!(" [{f}]")).or_default().push(s);
+        }
+    }
+    Ok(groups.into_iter().collect())
+}
+
 fn eval_poses(
-    dir: &Path,
+    scenes: &[Scene],
+    suffix: &str,
     results: Option<&Path>,
     methods: &[String],
-    samples: usize,
-    seed: u64,
+    (samples, seed): (usize, u64),
     weights: &WeightDirs,
 ) -> anyhow::Result<ExitCode> {
-    let scenes = load_dir(dir)?;
     print!("{MARKDOWN_HEADER}");
     if let Some(path) = results {
         let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -179,9 +211,9 @@ fn eval_poses(
             .filter(|l| !l.trim().is_empty())
             .map(|l| JoinResult::from_json(path, l))
             .collect::<Result<_, _>>()?;
-        let report = score_results(&scenes, samples, &parsed)?;
-        print!("{}", markdown(&path.display().to_string(), &report.rows));
-        results_summary(&scenes, &parsed);
+        let report = score_results(scenes, samples, &parsed)?;
+        print!("{}", markdown(&format!("{}{suffix}", path.display()), &report.rows));
+        results_summary(scenes, &parsed);
     }
     for name in methods {
         if name == "model" {
@@ -190,13 +222,13 @@ fn eval_poses(
             let mut goal = goal_predictor(weights)?;
             for (filter, label) in [(false, "model"), (true, "model, rule-filtered")] {
                 goal.rule_filter = filter;
-                model_rows(&goal, &scenes, samples, seed, label)?;
+                model_rows(&goal, scenes, samples, seed, &format!("{label}{suffix}"))?;
             }
             continue;
         }
         let b = baseline(name, &weights.regression())?;
-        let report = score(&scenes, samples, |s| b.poses(s, samples))?;
-        print!("{}", markdown(name, &report.rows));
+        let report = score(scenes, samples, |s| b.poses(s, samples))?;
+        print!("{}", markdown(&format!("{name}{suffix}"), &report.rows));
         eprintln!("{name}: rules broken by the first pose: {:?}", report.broken);
     }
     Ok(ExitCode::SUCCESS)

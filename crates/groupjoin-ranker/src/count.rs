@@ -33,8 +33,9 @@ const NUMBERS: [(&str, usize); 20] = [
     ("twenty", 20),
 ];
 
-/// Words a count of people is followed by ("two people", "three friends").
-const PEOPLE: [&str; 22] = [
+/// Words a count of people is followed by ("two people", "three friends", "the six
+/// waiting", "the three who are talking").
+const PEOPLE: [&str; 42] = [
     "people",
     "persons",
     "person",
@@ -57,14 +58,49 @@ const PEOPLE: [&str; 22] = [
     "travelers",
     "customers",
     "adults",
+    "spectators",
+    "onlookers",
+    "viewers",
+    "watchers",
+    "listeners",
+    "commuters",
+    "shoppers",
+    "passengers",
+    "who",
+    "waiting",
+    "chatting",
+    "talking",
+    "watching",
+    "standing",
+    "queuing",
+    "queueing",
+    "lining",
+    "listening",
+    "having",
+    "looking",
 ];
 
 /// Group nouns a count follows with "of" ("a line of six", "the group of four").
-const GROUPS: [&str; 10] = ["line", "queue", "group", "circle", "crowd", "party", "bunch", "row", "huddle", "cluster"];
+const GROUPS: [&str; 14] = [
+    "line",
+    "queue",
+    "group",
+    "circle",
+    "crowd",
+    "party",
+    "bunch",
+    "row",
+    "huddle",
+    "cluster",
+    "audience",
+    "conversation",
+    "chat",
+    "gathering",
+];
 
 /// Nouns that, after a number, make it a count of people in a group ("the ten-person
-/// line", "the four-person group").
-const COUNTED_GROUPS: [&str; 6] = ["line", "queue", "group", "circle", "crowd", "audience"];
+/// line", "the four-person group", "the six-strong queue").
+const COUNTED_GROUPS: [&str; 8] = ["line", "queue", "group", "circle", "crowd", "audience", "conversation", "chat"];
 
 fn number(word: &str) -> Option<usize> {
     if let Ok(n) = word.parse::<usize>() {
@@ -85,10 +121,15 @@ pub fn stated_count(instruction: &str) -> Option<usize> {
         let next = words.get(i + 1).copied().unwrap_or("");
         let after = words.get(i + 2).copied().unwrap_or("");
         if let Some(n) = number(w) {
-            let person_compound = (next == "person" || next == "people") && COUNTED_GROUPS.contains(&after);
+            let person_compound =
+                matches!(next, "person" | "people" | "strong" | "man" | "member") && COUNTED_GROUPS.contains(&after);
+            // "the six in the queue", "the two in line".
+            let in_line = next == "in"
+                && (matches!(after, "line" | "queue")
+                    || (after == "the" && matches!(words.get(i + 3).copied(), Some("line" | "queue"))));
             let before_people = PEOPLE.contains(&next) && (next != "of" || after == "them" || after == "you");
             let after_group = i >= 2 && words[i - 1] == "of" && GROUPS.contains(&words[i - 2]);
-            if person_compound || before_people || after_group {
+            if person_compound || before_people || after_group || in_line {
                 return Some(n);
             }
         }
@@ -126,6 +167,12 @@ mod tests {
             ("Join the two of them.", Some(2)),
             ("Join the pair by the window.", Some(2)),
             ("Join the trio near the stage.", Some(3)),
+            ("Join the 7 spectators.", Some(7)),
+            ("Get behind the six in the queue.", Some(6)),
+            ("Join the eight-strong line.", Some(8)),
+            ("Join the audience of nine.", Some(9)),
+            ("Join the three who are talking.", Some(3)),
+            ("The four chatting, please.", Some(4)),
         ];
         for (text, want) in cases {
             assert_eq!(stated_count(text), want, "{text}");
@@ -139,6 +186,7 @@ mod tests {
             "Join the line for platform nine.",
             "Join the queue.",
             "Join the one at the kiosk.",
+            "Join the queue at gate 2 in the hall.",
         ] {
             assert_eq!(stated_count(text), None, "{text}");
         }
