@@ -11,8 +11,8 @@ use groupjoin::ranker::Ranker;
 use groupjoin::ranker::confidence::{Confidence, expected_calibration_error};
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
-use groupjoin::text::TextEncoder;
 use groupjoin::sim::{SimParams, Split};
+use groupjoin::text::TextEncoder;
 use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes_with};
 
 use crate::weights_or;

@@ -178,10 +178,12 @@ fn goal_predictor(weights: &WeightDirs) -> anyhow::Result<GoalPredictor> {
 /// suffix), from `dir/simulated.jsonl`.
 fn by_families(dir: &Path, scenes: Vec<Scene>) -> anyhow::Result<Vec<(String, Vec<Scene>)>> {
     let path = dir.join("simulated.jsonl");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("{} (written by groupjoin simulate)", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{} (written by groupjoin simulate)", path.display()))?;
     let mut family = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate() {
-        let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("{}:{}", path.display(), i + 1))?;
+        let v: serde_json::Value =
+            serde_json::from_str(line).with_context(|| format!("{}:{}", path.display(), i + 1))?;
         let name = v["name"].as_str().with_context(|| format!("{}:{}: field name", path.display(), i + 1))?;
         let f = v["family"].as_str().with_context(|| format!("{}:{}: field family", path.display(), i + 1))?;
         family.insert(name.to_owned(), f.to_owned());

@@ -280,15 +280,15 @@ impl Prepared {
         Ok(Self { candidates, members, ..self.clone() })
     }
 
-    /// The same scene with the single-linkage merges and the queue chains added to the
-    /// candidates, as the pipeline ranks them.
+    /// The same scene with the single-linkage merges, the attending cores and the queue
+    /// chains added to the candidates, as the pipeline ranks them.
     ///
     /// # Errors
     /// The ranker's, for a candidate outside the scene (never, for these).
     pub fn linked(&self) -> Result<Self> {
         let candidates = groupjoin_partition::with_single_linkage(self.candidates.clone(), &self.people);
-        let candidates = groupjoin_partition::with_chains(candidates, &self.people);
         let candidates = groupjoin_partition::with_attending(candidates, &self.people);
+        let candidates = groupjoin_partition::with_chains(candidates, &self.people);
         self.with_candidates(candidates)
     }
 

@@ -11,27 +11,37 @@ use groupjoin_geometry::{Person, PersonId};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AttendingParams {
     /// Largest angle, radians, between a member's facing and the direction to the other
-    /// members' centroid (default `1.4`, 80 degrees).
     pub inward: f64,
     /// Largest angle, radians, between a member's facing and another's for the two to
     /// face the same way (default `0.87`, 50 degrees); a member facing the same way as
-    /// at least half of the others (of known facing) attends with them.
+    /// most of its [`AttendingParams::neighbours`] nearest fellow members (of known
+    /// facing) attends with them.
     pub along: f64,
-    /// Largest candidate pruned (default `24`: bigger ones are halves of a crowd).
+    /// How many nearest fellow members `along` compares with (default `3`).
+    pub neighbours: usize,
+    /// Farthest a member stands from its nearest fellow member, metres (default `2.5`):
+    /// beyond, it stands apart whatever it faces.
+    pub reach: f64,
+    /// Largest candidate pruned (default `16`: bigger ones are mostly halves of a crowd).
     pub max_size: usize,
 }
 
 impl Default for AttendingParams {
     fn default() -> Self {
-        Self { inward: 1.4, along: 0.87, max_size: 24 }
+        Self { inward: 1.2, along: 0.87, neighbours: 3, reach: 2.5, max_size: 16 }
     }
 }
 
-/// Whether the member at `i` of `members` attends with the others: its facing is unknown,
-/// points into the group, or follows the facing of at least half of the others.
+/// Whether the member at `i` of `members` attends with the others: it stands within reach
+/// of one of them, and its facing is unknown, points into the group, or follows the
+/// facing of most of its nearest fellow members (a row's or a line's neighbours; at a
+/// table, those across face the other way, so the whole group is no guide).
 fn attends(members: &[&Person], i: usize, params: &AttendingParams) -> bool {
-    let Some(yaw) = members[i].yaw else { return true };
     let others: Vec<&Person> = members.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, p)| *p).collect();
+    if others.iter().all(|p| (p.position - members[i].position).norm() > params.reach) {
+        return false;
+    }
+    let Some(yaw) = members[i].yaw else { return true };
     let n = others.len() as f64;
     let c = Point2::new(
         others.iter().map(|p| p.position.x).sum::<f64>() / n,
@@ -40,9 +50,12 @@ fn attends(members: &[&Person], i: usize, params: &AttendingParams) -> bool {
     if heading_of(&(c - members[i].position)).is_some_and(|to| angle_between(yaw, to) <= params.inward) {
         return true;
     }
-    let known: Vec<f64> = others.iter().filter_map(|p| p.yaw).collect();
-    let same = known.iter().filter(|&&a| angle_between(yaw, a) <= params.along).count();
-    !known.is_empty() && 2 * same >= known.len()
+    let mut near: Vec<(f64, f64)> =
+        others.iter().filter_map(|p| p.yaw.map(|a| ((p.position - members[i].position).norm(), a))).collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    near.truncate(params.neighbours);
+    let same = near.iter().filter(|(_, a)| angle_between(yaw, *a) <= params.along).count();
+    2 * same > near.len()
 }
 
 /// `candidate` (ids) without the members who attend elsewhere, when that leaves at
@@ -68,6 +81,20 @@ mod tests {
     }
 
     #[test]
+    fn at_a_table_facing_like_those_across_is_not_enough() {
+        // Two facing pairs across a table along x, and a person behind the +y side
+        // facing away from the table (+y), the way the -y side faces.
+        let mut people: Vec<Person> = Vec::new();
+        for (k, x) in [-0.4, 0.4].into_iter().enumerate() {
+            people.push(at(k as u32, x, 0.7, Some(-PI / 2.0)));
+            people.push(at(k as u32 + 2, x, -0.7, Some(PI / 2.0)));
+        }
+        people.push(at(9, 0.4, 1.5, Some(PI / 2.0)));
+        let p = AttendingParams::default();
+        assert_eq!(attending_core(&[0, 1, 2, 3, 9], &people, &p), Some(vec![0, 1, 2, 3]));
+    }
+
+    #[test]
     fn a_passer_by_behind_an_audience_row_is_pruned() {
         // A row at x = 2 facing the focal point at the origin (-x), and a person right
         // behind it facing away.
@@ -87,5 +114,8 @@ mod tests {
         assert_eq!(attending_core(&[0, 1, 2, 3, 4], &circle, &p), None);
         let unknown = [at(0, 0.0, 0.0, None), at(1, 1.0, 0.0, None), at(2, 0.5, 1.0, None)];
         assert_eq!(attending_core(&[0, 1, 2], &unknown, &p), None);
+        // Someone far from every member stands apart, whatever they face.
+        let far = [at(0, 0.0, 0.0, None), at(1, 1.0, 0.0, None), at(2, 0.5, 1.0, None), at(3, 6.0, 0.0, Some(PI))];
+        assert_eq!(attending_core(&[0, 1, 2, 3], &far, &p), Some(vec![0, 1, 2]));
     }
 }

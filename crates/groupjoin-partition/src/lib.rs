@@ -13,7 +13,10 @@
 //! - [`single_linkage`], [`with_single_linkage`], [`spectral_and_linkage`]: the merges of the single-linkage
 //!   dendrogram, which the end-to-end pipeline ranks together with the spectral set;
 //! - [`queue_chains`]: queues found as chains of people each facing the back of the one
-//!   ahead (curved, L-shaped, unevenly spaced); [`pipeline_candidates`] is all three.
+//!   ahead (curved, L-shaped, unevenly spaced, through unknown facings);
+//! - [`attending_core`], [`with_attending`]: a candidate without the members who attend
+//!   elsewhere (a passer-by right behind an audience);
+//! - [`pipeline_candidates`]: all of them, as the pipeline ranks them.
 //!
 //! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
 //! coincident people) are documented in [`spectral`].

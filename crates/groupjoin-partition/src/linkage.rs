@@ -101,13 +101,13 @@ pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<
 }
 
 /// The candidates the end-to-end pipeline ranks: the spectral hypotheses of `params`,
-/// then the new single-linkage merges, then the new queue chains, then every one's core
-/// of members attending together ([`with_attending`]).
+/// then the new single-linkage merges, then their cores of members attending together
+/// ([`with_attending`]), then the new queue chains (attending by construction).
 ///
 /// # Errors
 /// As [`ValidHypothesisParams::generate`].
 pub fn pipeline_candidates(params: &ValidHypothesisParams, people: &[Person]) -> Result<Vec<Vec<PersonId>>> {
-    Ok(with_attending(with_chains(spectral_and_linkage(params, people)?, people), people))
+    Ok(with_chains(with_attending(spectral_and_linkage(params, people)?, people), people))
 }
 
 /// The spectral hypotheses of `params` followed by the new single-linkage merges (the

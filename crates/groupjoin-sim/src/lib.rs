@@ -429,6 +429,7 @@ fn attempt<R: Rng + ?Sized>(
     if let Some(b) = &params.breadth {
         add_near_bystanders(rng, b, &mut draft, &joiner);
         add_crowd(rng, b, &mut draft, centre, &joiner);
+        turn_bystanders_away(rng, &mut draft);
         if draft.people().count() > b.max_people {
             return None;
         }
@@ -692,6 +693,26 @@ fn near_spot<R: Rng + ?Sized>(rng: &mut R, target: &Formation, joiner: &Pose2) -
     let centre = target.focal.unwrap_or_else(|| target.centroid());
     let out = unit(m - target.centroid());
     (m + out * rng.random_range(0.6..1.0), centre - m)
+}
+
+/// Bystanders within 1.5 m of a group's member who face into the group within 75
+/// degrees would be members by every cue a person has, and a truth nobody could
+/// recover: they are turned to face away.
+fn turn_bystanders_away<R: Rng + ?Sized>(rng: &mut R, draft: &mut Draft) {
+    let groups: Vec<(Point2, Vec<Point2>)> = draft
+        .groups
+        .iter()
+        .map(|(f, _)| (f.focal.unwrap_or_else(|| f.centroid()), f.members.iter().map(|m| m.0).collect()))
+        .collect();
+    for (p, yaw) in draft.bystanders.iter_mut() {
+        for (centre, members) in &groups {
+            let near = members.iter().any(|m| (m - *p).norm() < 1.5);
+            let Some(to) = heading_of(&(centre - *p)) else { continue };
+            if near && groupjoin_geometry::math::angle_between(*yaw, to) < 75f64.to_radians() {
+                *yaw = to + rng.random_range(1.6..(2.0 * PI - 1.6));
+            }
+        }
+    }
 }
 
 /// A crowd: 10 to `max_crowd` more bystanders 1.5 to 12 m from the target.
