@@ -54,6 +54,8 @@ pub use groupjoin_goal as goal;
 pub use groupjoin_partition as partition;
 pub use groupjoin_ranker as ranker;
 pub use groupjoin_scene as scene;
+#[cfg(feature = "siglip")]
+pub use groupjoin_siglip as siglip;
 #[cfg(feature = "sim")]
 pub use groupjoin_sim as sim;
 pub use groupjoin_social as social;
