@@ -42,6 +42,11 @@ pub(crate) enum EvalCommand {
         /// by its size alone ("Join the line of six."): the count prior at work.
         #[arg(long)]
         count_instructions: bool,
+        /// Give every instruction typing slips: each word of four letters or more gets
+        /// one with this probability (swapped, dropped, doubled or a neighbouring key),
+        /// seeded by --seed.
+        #[arg(long)]
+        typos: Option<f64>,
         #[command(flatten)]
         generator: crate::generator::GeneratorArgs,
         #[command(flatten)]
@@ -127,9 +132,9 @@ pub(crate) enum EvalCommand {
 
 pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
     match command {
-        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, generator, weights } => {
+        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, typos, generator, weights } => {
             let turn = crate::grounding::robot_turn(&robot_turn)?;
-            let variant = (count_instructions, &generator);
+            let variant = crate::grounding::Variant { counts: count_instructions, typos, generator: &generator };
             crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
         EvalCommand::Poses { scenes, results, method, samples, seed, by_family, weights } => {

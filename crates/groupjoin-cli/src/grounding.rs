@@ -259,11 +259,21 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
     }
 }
 
+/// What `eval grounding` changes about its scenes.
+pub(crate) struct Variant<'a> {
+    /// Count instructions only.
+    pub(crate) counts: bool,
+    /// Typing slips at this per-word rate.
+    pub(crate) typos: Option<f64>,
+    /// The generator.
+    pub(crate) generator: &'a crate::generator::GeneratorArgs,
+}
+
 pub(crate) fn eval_grounding(
     seed: u64,
     count: usize,
     turn: Option<f64>,
-    (counts, generator): (bool, &crate::generator::GeneratorArgs),
+    Variant { counts, typos, generator }: Variant<'_>,
     ranker_dir: &Path,
     text: &Path,
 ) -> anyhow::Result<ExitCode> {
@@ -279,6 +289,15 @@ pub(crate) fn eval_grounding(
         println!(
             "Instructions replaced by count instructions (\"Join the line of six.\"), scenes whose target is the only group of its size.\n"
         );
+    }
+    if let Some(rate) = typos {
+        anyhow::ensure!((0.0..=1.0).contains(&rate), "--typos {rate}: a per-word probability in [0, 1]");
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        for s in &mut sims {
+            s.scene.instruction = groupjoin::sim::phrasing::with_typos(&mut rng, &s.scene.instruction, rate);
+        }
+        let example = sims.first().map_or("", |s| s.scene.instruction.as_str());
+        println!("Every instruction given typing slips (per-word rate {rate}), e.g. {example:?}.\n");
     }
     if let Some(turn) = turn {
         turn_robots(&mut sims, turn);
