@@ -120,7 +120,7 @@ impl Tallies {
         let header = "| method | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|";
         let n = count.max(1) as f64;
         println!(
-            "Grounding on {count} held-out simulated scenes (seed {seed}), the pipeline's candidates (spectral + single-linkage + queue chains):\n"
+            "Grounding on {count} held-out simulated scenes (seed {seed}), the pipeline's candidates (spectral + single-linkage + attending cores + queue chains):\n"
         );
         println!("{header}");
         println!("{}", row("GeoEncoder ranker", &self.model));

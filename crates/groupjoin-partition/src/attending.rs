@@ -24,11 +24,14 @@ pub struct AttendingParams {
     pub reach: f64,
     /// Largest candidate pruned (default `16`: bigger ones are mostly halves of a crowd).
     pub max_size: usize,
+    /// Largest candidate also tried one stray fewer, each stray alone (default `4`:
+    /// small groups are where one stray makes a true member look like another).
+    pub max_single: usize,
 }
 
 impl Default for AttendingParams {
     fn default() -> Self {
-        Self { inward: 1.2, along: 0.87, neighbours: 3, reach: 2.5, max_size: 16 }
+        Self { inward: 1.2, along: 0.87, neighbours: 3, reach: 2.5, max_size: 16, max_single: 4 }
     }
 }
 
@@ -58,17 +61,50 @@ fn attends(members: &[&Person], i: usize, params: &AttendingParams) -> bool {
     2 * same > near.len()
 }
 
+/// The members of `candidate` who do not attend with the others, as indices into
+/// `members`.
+fn strays(members: &[&Person], params: &AttendingParams) -> Vec<usize> {
+    (0..members.len()).filter(|&i| !attends(members, i, params)).collect()
+}
+
 /// `candidate` (ids) without the members who attend elsewhere, when that leaves at
-/// least two and removes anyone; members sorted.
+/// least two and removes anyone; members sorted. Removing someone changes what the rest
+/// attend to, so the check is repeated until nobody more leaves.
 pub fn attending_core(candidate: &[PersonId], people: &[Person], params: &AttendingParams) -> Option<Vec<PersonId>> {
     if candidate.len() < 3 || candidate.len() > params.max_size {
         return None;
     }
-    let members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
-    let mut core: Vec<PersonId> =
-        (0..members.len()).filter(|&i| attends(&members, i, params)).map(|i| members[i].id).collect();
+    let mut members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
+    let size = members.len();
+    while members.len() >= 3 {
+        let out = strays(&members, params);
+        if out.is_empty() || members.len() - out.len() < 2 {
+            break;
+        }
+        members = members.iter().enumerate().filter(|(i, _)| !out.contains(i)).map(|(_, p)| *p).collect();
+    }
+    let mut core: Vec<PersonId> = members.iter().map(|p| p.id).collect();
     core.sort_unstable();
-    (core.len() >= 2 && core.len() < members.len()).then_some(core)
+    (core.len() < size).then_some(core)
+}
+
+/// Every candidate one stray fewer than `candidate`: each member who does not attend
+/// with the others left out alone (a stray can make a true member look like one, so the
+/// core alone may remove too many). Members sorted.
+pub fn without_one_stray(candidate: &[PersonId], people: &[Person], params: &AttendingParams) -> Vec<Vec<PersonId>> {
+    if candidate.len() < 3 || candidate.len() > params.max_single {
+        return Vec::new();
+    }
+    let members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
+    strays(&members, params)
+        .into_iter()
+        .map(|i| {
+            let mut rest: Vec<PersonId> =
+                members.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, p)| p.id).collect();
+            rest.sort_unstable();
+            rest
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -92,6 +128,7 @@ mod tests {
         people.push(at(9, 0.4, 1.5, Some(PI / 2.0)));
         let p = AttendingParams::default();
         assert_eq!(attending_core(&[0, 1, 2, 3, 9], &people, &p), Some(vec![0, 1, 2, 3]));
+        assert!(without_one_stray(&[0, 1, 2, 3, 9], &people, &p).contains(&vec![0, 1, 2, 3]));
     }
 
     #[test]

@@ -90,13 +90,19 @@ pub fn with_chains(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec
     append_new(candidates, crate::queue_chains(people, &crate::ChainParams::default()))
 }
 
-/// `candidates` followed by each one's [`crate::attending_core`] (default
-/// [`crate::AttendingParams`]) not already among them, compared as sets: at most twice
-/// as many.
+/// `candidates` followed by each one's [`crate::attending_core`] and each one without a
+/// single stray ([`crate::attending::without_one_stray`]; default
+/// [`crate::AttendingParams`]) not already among them, compared as sets.
 pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
     let params = crate::AttendingParams::default();
-    let cores: Vec<Vec<PersonId>> =
-        candidates.iter().filter_map(|c| crate::attending_core(c, people, &params)).collect();
+    let cores: Vec<Vec<PersonId>> = candidates
+        .iter()
+        .flat_map(|c| {
+            let mut more = crate::attending::without_one_stray(c, people, &params);
+            more.extend(crate::attending_core(c, people, &params));
+            more
+        })
+        .collect();
     append_new(candidates, cores)
 }
 
