@@ -10,12 +10,12 @@ use groupjoin_eval::grounding::GroundingTally;
 use groupjoin_sim::{SimParams, detailed_at};
 
 /// Recorded in `weights/ranker/PROVENANCE.md`.
-const F1: f64 = 0.9587;
+const F1: f64 = 0.9670;
 const TOPOLOGY: f64 = 0.9900;
 /// Of the 200, how many the calibration calls "no group fits" (all have their group).
 const NO_FIT: usize = 1;
 /// The calibration's "no group fits" threshold (`calibration.json`).
-const NO_FIT_BELOW: f64 = -0.3389;
+const NO_FIT_BELOW: f64 = -0.4727;
 
 #[test]
 fn shipped_ranker_reproduces_its_recorded_figures() {
