@@ -128,7 +128,10 @@ mod tests {
         people.push(at(9, 0.4, 1.5, Some(PI / 2.0)));
         let p = AttendingParams::default();
         assert_eq!(attending_core(&[0, 1, 2, 3, 9], &people, &p), Some(vec![0, 1, 2, 3]));
-        assert!(without_one_stray(&[0, 1, 2, 3, 9], &people, &p).contains(&vec![0, 1, 2, 3]));
+        // Five members are beyond the default single-stray size; a wider bound tries it.
+        assert!(without_one_stray(&[0, 1, 2, 3, 9], &people, &p).is_empty());
+        let wide = AttendingParams { max_single: 5, ..p };
+        assert!(without_one_stray(&[0, 1, 2, 3, 9], &people, &wide).contains(&vec![0, 1, 2, 3]));
     }
 
     #[test]
