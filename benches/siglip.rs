@@ -7,7 +7,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use candle_transformers::models::siglip::Config;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use groupjoin::siglip::{PixelBox, VisionTower, highlight};
+use groupjoin::siglip::{Highlight, PixelBox, VisionTower};
 use std::hint::black_box;
 
 fn boxes(n: usize) -> Vec<Vec<PixelBox>> {
@@ -24,25 +24,18 @@ fn bench(c: &mut Criterion) {
     let varmap = VarMap::new();
     let tower = VisionTower::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
     let pixels = Tensor::rand(-1f32, 1f32, (3, 224, 224), &Device::Cpu).unwrap();
-    let side = cfg.image_size / cfg.patch_size;
     let mut group = c.benchmark_group("siglip frame");
     group.sample_size(10);
     for n in [10usize, 50] {
         let hyps = boxes(n);
-        group.bench_with_input(BenchmarkId::new("dim outside the members", n), &hyps, |b, hyps| {
-            b.iter(|| {
-                let batch = highlight::dim_outside(&pixels, hyps, 0.3).unwrap();
-                black_box(tower.forward(&batch).unwrap())
-            })
-        });
-        group.bench_with_input(BenchmarkId::new("bias the pooling head", n), &hyps, |b, hyps| {
-            b.iter(|| {
-                let hidden = tower.encode(&tower.embed(&pixels.unsqueeze(0).unwrap()).unwrap(), None).unwrap();
-                let hidden = hidden.broadcast_as((hyps.len(), hidden.dim(1).unwrap(), hidden.dim(2).unwrap())).unwrap();
-                let bias = highlight::pool_bias(hyps, side, cfg.patch_size, 4.0, &Device::Cpu).unwrap();
-                black_box(tower.pool(&hidden.contiguous().unwrap(), Some(&bias)).unwrap())
-            })
-        });
+        for (name, method) in [
+            ("dim outside the members", Highlight::Dim { keep: 0.3 }),
+            ("bias the pooling head", Highlight::PoolBias { strength: 4.0 }),
+        ] {
+            group.bench_with_input(BenchmarkId::new(name, n), &hyps, |b, hyps| {
+                b.iter(|| black_box(tower.hypothesis_features(&pixels, hyps, method).unwrap()))
+            });
+        }
     }
     group.finish();
 }

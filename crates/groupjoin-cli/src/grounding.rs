@@ -12,6 +12,7 @@ use groupjoin::geometry::Person;
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
+use groupjoin::sim::phrasing::NUMBER_WORDS;
 use groupjoin::social::Topology;
 use groupjoin::text::TextEncoder;
 use groupjoin_data::negatives::f1;
@@ -185,30 +186,6 @@ pub(crate) fn robot_turn(name: &str) -> anyhow::Result<Option<f64>> {
         other => anyhow::bail!("unknown --robot-turn {other:?}: expected none, front, side or behind"),
     })
 }
-
-const NUMBER_WORDS: [&str; 21] = [
-    "zero",
-    "one",
-    "two",
-    "three",
-    "four",
-    "five",
-    "six",
-    "seven",
-    "eight",
-    "nine",
-    "ten",
-    "eleven",
-    "twelve",
-    "thirteen",
-    "fourteen",
-    "fifteen",
-    "sixteen",
-    "seventeen",
-    "eighteen",
-    "nineteen",
-    "twenty",
-];
 
 /// Keeps the scenes whose target is the only group of its size and gives each an
 /// instruction that names the target by its size alone ("Join the line of six.").

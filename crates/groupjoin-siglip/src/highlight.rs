@@ -15,6 +15,21 @@
 
 use candle_core::{Result, Tensor};
 
+/// How a hypothesis is shown to the image tower (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Highlight {
+    /// Everything outside the members' boxes dimmed to `keep` of its intensity.
+    Dim {
+        /// Intensity kept outside the boxes, in `[0, 1]`.
+        keep: f32,
+    },
+    /// The pooling head's probe biased by `-strength` away from patches outside the boxes.
+    PoolBias {
+        /// The bias on other patches' attention logits.
+        strength: f32,
+    },
+}
+
 /// A member's box in the tower's input pixels: `[x0, y0, x1, y1]`.
 pub type PixelBox = [f32; 4];
 

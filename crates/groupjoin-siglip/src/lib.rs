@@ -25,7 +25,7 @@ use candle_core::{D, DType, Device, Module, Tensor};
 use candle_nn::VarBuilder;
 use candle_transformers::models::siglip::{Config, TextModel};
 
-pub use crate::highlight::PixelBox;
+pub use crate::highlight::{Highlight, PixelBox};
 pub use crate::vision::VisionTower;
 
 /// The environment variable naming a SigLIP2 directory when the caller gives none.
@@ -214,7 +214,7 @@ impl Siglip {
     }
 
     /// One image embedding per hypothesis `(H, D)` of one frame's `pixels (3, S, S)`,
-    /// each hypothesis shown by `method` ([`highlight`]).
+    /// each hypothesis shown by `method` ([`VisionTower::hypothesis_features`]).
     ///
     /// # Errors
     /// Candle's.
@@ -224,17 +224,7 @@ impl Siglip {
         hypotheses: &[Vec<PixelBox>],
         method: Highlight,
     ) -> Result<Tensor> {
-        match method {
-            Highlight::Dim { keep } => self.image_features(&highlight::dim_outside(pixels, hypotheses, keep)?),
-            Highlight::PoolBias { strength } => {
-                let cfg = &self.config.vision_config;
-                let hidden = self.vision.encode(&self.vision.embed(&pixels.unsqueeze(0)?)?, None)?;
-                let hidden = hidden.broadcast_as((hypotheses.len(), hidden.dim(1)?, hidden.dim(2)?))?.contiguous()?;
-                let side = cfg.image_size / cfg.patch_size;
-                let bias = highlight::pool_bias(hypotheses, side, cfg.patch_size, strength, &self.device)?;
-                Ok(self.vision.pool(&hidden, Some(&bias))?)
-            }
-        }
+        Ok(self.vision.hypothesis_features(pixels, hypotheses, method)?)
     }
 
     /// The zero-shot late fusion for a user with real SigLIP2 weights but no retrained
@@ -256,21 +246,6 @@ impl Siglip {
         }
         Ok(geometric.iter().zip(cos).map(|(g, c)| g + weight * c).collect())
     }
-}
-
-/// How a hypothesis is shown to the image tower ([`highlight`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Highlight {
-    /// Everything outside the members' boxes dimmed to `keep` of its intensity.
-    Dim {
-        /// Intensity kept outside the boxes, in `[0, 1]`.
-        keep: f32,
-    },
-    /// The pooling head's probe biased by `-strength` away from patches outside the boxes.
-    PoolBias {
-        /// The bias on other patches' attention logits.
-        strength: f32,
-    },
 }
 
 /// Reads a frame from a PNG file.

@@ -10,6 +10,8 @@ use candle_core::{D, IndexOp, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, LayerNorm, Linear, VarBuilder, conv2d, layer_norm, linear};
 use candle_transformers::models::siglip::VisionConfig;
 
+use crate::highlight::{self, Highlight, PixelBox};
+
 /// Multi-head attention of queries over keys and values, with an optional additive bias
 /// on the logits, broadcast over `(B, heads, Nq, Nk)`.
 #[derive(Debug, Clone)]
@@ -233,6 +235,30 @@ impl VisionTower {
     /// Candle's, for mismatched shapes.
     pub fn pool(&self, hidden: &Tensor, bias: Option<&Tensor>) -> Result<Tensor> {
         self.head.forward(hidden, bias)
+    }
+
+    /// One image embedding per hypothesis `(H, D)` of one frame's `pixels (3, S, S)`,
+    /// each shown by `method`: dimmed images through the whole tower, or the encoder run
+    /// once and the pooling head biased per hypothesis ([`crate::highlight`]).
+    ///
+    /// # Errors
+    /// As [`VisionTower::embed`].
+    pub fn hypothesis_features(
+        &self,
+        pixels: &Tensor,
+        hypotheses: &[Vec<PixelBox>],
+        method: Highlight,
+    ) -> Result<Tensor> {
+        match method {
+            Highlight::Dim { keep } => self.forward(&highlight::dim_outside(pixels, hypotheses, keep)?),
+            Highlight::PoolBias { strength } => {
+                let hidden = self.encode(&self.embed(&pixels.unsqueeze(0)?)?, None)?;
+                let hidden = hidden.broadcast_as((hypotheses.len(), hidden.dim(1)?, hidden.dim(2)?))?.contiguous()?;
+                let side = self.cfg.image_size / self.cfg.patch_size;
+                let bias = highlight::pool_bias(hypotheses, side, self.cfg.patch_size, strength, pixels.device())?;
+                self.pool(&hidden, Some(&bias))
+            }
+        }
     }
 
     /// The image embedding `(B, D)` of `pixels (B, C, S, S)`, as Hugging Face's

@@ -16,7 +16,7 @@ use groupjoin_scene::Topology;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
-use crate::formation::{Formation, rect};
+use crate::formation::{Formation, centroid, counter, rect, row_point};
 
 /// A formation family: one way a group of a topology stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -235,9 +235,7 @@ fn queue<R: Rng + ?Sized>(rng: &mut R, family: Family, members: usize, v: &Varia
         })
         .collect();
     let joiner = Pose2::new(slots[members].x, slots[members].y, yaw_to_ahead(members));
-    let (depth, half) = (rng.random_range(0.4..0.9), rng.random_range(0.4..1.0));
-    let front = rng.random_range(0.45..0.8);
-    let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
+    let landmark = counter(rng, (0.4, 0.9), (0.4, 1.0), (0.45, 0.8));
     Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark, family }
 }
 
@@ -389,13 +387,7 @@ fn rows<R: Rng + ?Sized>(rng: &mut R, arc: bool, members: usize) -> (Vec<(Point2
         let stagger = if k % 2 == 1 { 0.25 } else { 0.0 };
         for i in 0..slots {
             let offset = (i as f64 - (slots - 1) as f64 / 2.0 + stagger) * s;
-            let p = if arc {
-                let a = centre_angle + offset / r;
-                Point2::new(r * a.cos(), r * a.sin())
-            } else {
-                Point2::new(r * centre_angle.cos(), r * centre_angle.sin())
-                    + Vector2::new(-centre_angle.sin(), centre_angle.cos()) * offset
-            };
+            let p = row_point(arc, centre_angle, r, offset);
             let yaw = heading_of(&-p.coords).unwrap_or(PI);
             if k == joiner_row && i == joiner_slot {
                 joiner = Pose2::new(p.x, p.y, yaw);
@@ -447,11 +439,6 @@ fn ring<R: Rng + ?Sized>(rng: &mut R, members: usize) -> (Vec<(Point2, f64)>, Po
         }
     }
     (out, joiner)
-}
-
-fn centroid(members: &[(Point2, f64)]) -> Point2 {
-    let n = members.len().max(1) as f64;
-    Point2::new(members.iter().map(|m| m.0.x).sum::<f64>() / n, members.iter().map(|m| m.0.y).sum::<f64>() / n)
 }
 
 #[cfg(test)]

@@ -75,9 +75,7 @@ pub fn queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     let yaw_to_ahead = |i: usize| if i == 0 { 0.0 } else { heading_of(&(slots[i - 1] - slots[i])).unwrap_or(0.0) };
     let members_out = (0..members).map(|i| (slots[i], yaw_to_ahead(i))).collect();
     let joiner = Pose2::new(slots[members].x, slots[members].y, yaw_to_ahead(members));
-    let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
-    let front = rng.random_range(0.5..0.8);
-    let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
+    let landmark = counter(rng, (0.5, 0.9), (0.5, 0.9), (0.5, 0.8));
     let family = match shape {
         0..6 => Family::StraightQueue,
         6..8 => Family::CurvedQueue,
@@ -129,9 +127,7 @@ pub fn shifted_queue<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation 
         })
         .collect();
     let joiner = Pose2::new(slots[members].x, slots[members].y, yaw_to_ahead(members));
-    let (depth, half) = (rng.random_range(0.5..0.9), rng.random_range(0.5..0.9));
-    let front = rng.random_range(0.5..0.8);
-    let landmark = rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0);
+    let landmark = counter(rng, (0.5, 0.9), (0.5, 0.9), (0.5, 0.8));
     let family = if snake { Family::SnakeQueue } else { Family::ZigZagQueue };
     Formation { topology: Topology::Queue, members: members_out, joiner, focal: None, landmark, family }
 }
@@ -204,13 +200,7 @@ pub fn audience<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
         let stagger = if k % 2 == 1 { 0.5 } else { 0.0 };
         for i in 0..slots {
             let offset = (i as f64 - (slots - 1) as f64 / 2.0 + stagger * 0.5) * s;
-            let p = if arc {
-                let a = centre_angle + offset / r;
-                Point2::new(r * a.cos(), r * a.sin())
-            } else {
-                Point2::new(r * centre_angle.cos(), r * centre_angle.sin())
-                    + Vector2::new(-centre_angle.sin(), centre_angle.cos()) * offset
-            };
+            let p = row_point(arc, centre_angle, r, offset);
             let yaw = heading_of(&-p.coords).unwrap_or(PI);
             if k == joiner_row && i == joiner_slot {
                 joiner = Pose2::new(p.x, p.y, yaw);
@@ -225,6 +215,32 @@ pub fn audience<R: Rng + ?Sized>(rng: &mut R, members: usize) -> Formation {
     Formation { topology: Topology::Audience, members: out, joiner, focal: Some(Point2::origin()), landmark, family }
 }
 
+/// A service counter ahead of a queue's head (which stands at the origin facing +x):
+/// depth, half width and gap to the head drawn from the given ranges, in that order.
+pub(crate) fn counter<R: Rng + ?Sized>(
+    rng: &mut R,
+    depth: (f64, f64),
+    half: (f64, f64),
+    front: (f64, f64),
+) -> Vec<Point2> {
+    let (depth, half) = (rng.random_range(depth.0..depth.1), rng.random_range(half.0..half.1));
+    let front = rng.random_range(front.0..front.1);
+    rect(Point2::new(front + depth / 2.0, 0.0), depth, 2.0 * half, 0.0)
+}
+
+/// A viewer's place `offset` metres along a row at distance `r` from the origin in the
+/// direction `centre_angle`: along the arc of radius `r`, or along the straight row's
+/// tangent.
+pub(crate) fn row_point(arc: bool, centre_angle: f64, r: f64, offset: f64) -> Point2 {
+    if arc {
+        let a = centre_angle + offset / r;
+        Point2::new(r * a.cos(), r * a.sin())
+    } else {
+        Point2::new(r * centre_angle.cos(), r * centre_angle.sin())
+            + Vector2::new(-centre_angle.sin(), centre_angle.cos()) * offset
+    }
+}
+
 /// A rectangle centred at `c`, `w` along its own x axis (rotated by `yaw`) and `h`
 /// across, counter-clockwise.
 pub fn rect(c: Point2, w: f64, h: f64, yaw: f64) -> Vec<Point2> {
@@ -235,7 +251,8 @@ pub fn rect(c: Point2, w: f64, h: f64, yaw: f64) -> Vec<Point2> {
         .collect()
 }
 
-fn centroid(members: &[(Point2, f64)]) -> Point2 {
+/// The centroid of `members` (not empty).
+pub(crate) fn centroid(members: &[(Point2, f64)]) -> Point2 {
     let n = members.len() as f64;
     Point2::new(members.iter().map(|m| m.0.x).sum::<f64>() / n, members.iter().map(|m| m.0.y).sum::<f64>() / n)
 }

@@ -359,6 +359,29 @@ impl Draft {
     fn clear_of_obstacles(&self, p: &Point2, d: f64) -> bool {
         self.obstacles.iter().all(|o| o.distance(p) >= d)
     }
+
+    /// Up to `tries` draws of a spot `radii` metres from `centre` that keeps `clearance`
+    /// from everyone, 0.9 m from the joining spot and 0.4 m from obstacles; the first
+    /// gets a bystander facing anywhere.
+    fn place_bystander<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        centre: Point2,
+        radii: (f64, f64),
+        clearance: f64,
+        (tries, joiner): (usize, &Pose2),
+    ) {
+        for _ in 0..tries {
+            let p = centre + random_offset(rng, radii.0, radii.1);
+            if self.clear_of_people(&p, clearance)
+                && (p - joiner.position()).norm() > 0.9
+                && self.clear_of_obstacles(&p, 0.4)
+            {
+                self.bystanders.push((p, rng.random_range(-PI..PI)));
+                return;
+            }
+        }
+    }
 }
 
 /// Simulates one scene named `name`.
@@ -524,16 +547,7 @@ fn add_distractors<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut
 /// spot.
 fn add_bystanders<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, draft: &mut Draft, centre: Point2, joiner: &Pose2) {
     for _ in 0..rng.random_range(0..=params.max_bystanders) {
-        for _ in 0..20 {
-            let p = centre + random_offset(rng, 1.5, 7.0);
-            if draft.clear_of_people(&p, 1.0)
-                && (p - joiner.position()).norm() > 0.9
-                && draft.clear_of_obstacles(&p, 0.4)
-            {
-                draft.bystanders.push((p, rng.random_range(-PI..PI)));
-                break;
-            }
-        }
+        draft.place_bystander(rng, centre, (1.5, 7.0), 1.0, (20, joiner));
     }
 }
 
@@ -724,16 +738,7 @@ fn add_crowd<R: Rng + ?Sized>(rng: &mut R, b: &Breadth, draft: &mut Draft, centr
         if draft.people().count() >= b.max_people {
             return;
         }
-        for _ in 0..10 {
-            let p = centre + random_offset(rng, 1.5, 12.0);
-            if draft.clear_of_people(&p, 0.8)
-                && (p - joiner.position()).norm() > 0.9
-                && draft.clear_of_obstacles(&p, 0.4)
-            {
-                draft.bystanders.push((p, rng.random_range(-PI..PI)));
-                break;
-            }
-        }
+        draft.place_bystander(rng, centre, (1.5, 12.0), 0.8, (10, joiner));
     }
 }
 

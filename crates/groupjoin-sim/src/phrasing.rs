@@ -690,32 +690,34 @@ fn topology_index(t: Topology) -> usize {
     Topology::ALL.iter().position(|x| *x == t).expect("a topology")
 }
 
+/// Number words, indexed by their value (zero to twenty).
+pub const NUMBER_WORDS: [&str; 21] = [
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+    "twenty",
+];
+
 /// The number word for `n` (or the digits, a third of the time, and beyond twenty).
 fn count_word<R: Rng + ?Sized>(rng: &mut R, n: usize) -> String {
-    const WORDS: [&str; 21] = [
-        "zero",
-        "one",
-        "two",
-        "three",
-        "four",
-        "five",
-        "six",
-        "seven",
-        "eight",
-        "nine",
-        "ten",
-        "eleven",
-        "twelve",
-        "thirteen",
-        "fourteen",
-        "fifteen",
-        "sixteen",
-        "seventeen",
-        "eighteen",
-        "nineteen",
-        "twenty",
-    ];
-    if n < WORDS.len() && !rng.random_bool(1.0 / 3.0) { WORDS[n].to_owned() } else { n.to_string() }
+    if n < NUMBER_WORDS.len() && !rng.random_bool(1.0 / 3.0) { NUMBER_WORDS[n].to_owned() } else { n.to_string() }
 }
 
 /// The cues of the broad language that single out `groups[0]`: [`language::cues`] plus
