@@ -34,6 +34,7 @@ use groupjoin_geometry::{Person, PersonId};
 use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel, PoseCheck, Preference};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
+use groupjoin_ranker::evidence::Evidence;
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
 use groupjoin_text::{EmbeddingCache, TextEncoder, TextEncoding};
@@ -196,7 +197,18 @@ impl Pipeline {
             .map(|&i| RankedHypothesis { members: candidates[i].clone(), score: f64::from(ranking.scores[i]) })
             .collect();
         let confidence = self.ranker.confidence();
-        let status = if confidence.fits(&ranking.scores) { GroundingStatus::Ok } else { GroundingStatus::NoGroupFits };
+        let best: Vec<_> = people
+            .iter()
+            .filter(|p| candidates[ranking.best].contains(&p.id))
+            .map(|p| (p.position, p.facing()))
+            .collect();
+        let evidence =
+            Evidence::new(&ranking.scores, &best, &ranking.topology_probs, text, &instruction.embedding, &landmarks);
+        let status = if confidence.fits_evidence(&ranking.scores, &evidence) {
+            GroundingStatus::Ok
+        } else {
+            GroundingStatus::NoGroupFits
+        };
         let grounding = Grounding { probability: confidence.probability(&ranking.scores), status };
         timing.ranking = ms(t);
         drop(gate);

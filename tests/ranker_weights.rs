@@ -14,8 +14,10 @@ const F1: f64 = 0.9670;
 const TOPOLOGY: f64 = 0.9900;
 /// Of the 200, how many the calibration calls "no group fits" (all have their group).
 const NO_FIT: usize = 1;
-/// The calibration's "no group fits" threshold (`calibration.json`).
+/// The calibration's best-score threshold, and its evidence model's threshold on the
+/// probability of absence (`calibration.json`).
 const NO_FIT_BELOW: f64 = -0.4727;
+const ABSENT_THRESHOLD: f64 = 0.9382;
 
 #[test]
 fn shipped_ranker_reproduces_its_recorded_figures() {
@@ -23,6 +25,8 @@ fn shipped_ranker_reproduces_its_recorded_figures() {
     let ranker = groupjoin::ranker::Ranker::from_dir(groupjoin::default_weights_dir().join("ranker")).unwrap();
     let confidence = ranker.confidence();
     assert!(confidence.fitted && (confidence.no_fit_below - NO_FIT_BELOW).abs() < 1e-4, "{confidence:?}");
+    let absent = confidence.absent.as_ref().expect("the shipped calibration has its evidence model");
+    assert!((absent.threshold - ABSENT_THRESHOLD).abs() < 1e-4, "{absent:?}");
     let params = SimParams::grounding();
     let mut tally = GroundingTally::default();
     let mut no_fit = 0;

@@ -8,7 +8,8 @@ use std::process::ExitCode;
 
 use groupjoin::eval::grounding::same_set;
 use groupjoin::ranker::Ranker;
-use groupjoin::ranker::confidence::{Confidence, expected_calibration_error};
+use groupjoin::ranker::confidence::{AbsentModel, Confidence, expected_calibration_error};
+use groupjoin::ranker::evidence::Evidence;
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
 use groupjoin::sim::{SimParams, Split};
@@ -42,6 +43,10 @@ pub(crate) struct CalibrationArgs {
     /// The text encoder [default: WEIGHTS/text-encoder].
     #[arg(long)]
     text: Option<PathBuf>,
+    /// Also write every ranked scene's evidence (set, target removed or not, cue, exact,
+    /// features) to this JSON Lines file.
+    #[arg(long)]
+    dump: Option<PathBuf>,
     /// Where calibration.json goes [default: the ranker's directory].
     #[arg(long)]
     out: Option<PathBuf>,
@@ -51,10 +56,13 @@ pub(crate) struct CalibrationArgs {
     generator: crate::generator::GeneratorArgs,
 }
 
-/// One ranked scene: the scores and whether the best candidate is exactly the truth.
+/// One ranked scene: the scores, whether the best candidate is exactly the truth, and
+/// the evidence on whether the asked-for group is in view.
 struct Ranked {
     scores: Vec<f32>,
     exact: bool,
+    evidence: Evidence,
+    cue: Cue,
 }
 
 /// Ranks every scene as the pipeline does (its candidates, its viewpoint, the count
@@ -86,7 +94,8 @@ fn rank_all(ranker: &Ranker, encoder: &TextEncoder, sims: &[Simulated], absent: 
         let prep = Prepared::new(s, &labels, &cfg)?.linked()?;
         let ranking = prep.rank_instruction(ranker.model(), &s.scene.instruction, text)?;
         let exact = !absent && same_set(&prep.candidates[ranking.best], &s.groups[0].members);
-        out.push(Ranked { scores: ranking.scores, exact });
+        let evidence = prep.evidence(&ranking, &s.scene.instruction, text);
+        out.push(Ranked { scores: ranking.scores, exact, evidence, cue: s.cue });
     }
     bar.finish_and_clear();
     Ok(out)
@@ -101,14 +110,16 @@ fn report(name: &str, c: &Confidence, set: &[Ranked]) -> String {
     let probs: Vec<f64> = set.iter().map(|r| c.probability(&r.scores)).collect();
     let exact: Vec<bool> = set.iter().map(|r| r.exact).collect();
     let n = set.len().max(1) as f64;
-    let no_fit = set.iter().filter(|r| !c.fits(&r.scores)).count();
+    let no_fit = set.iter().filter(|r| !c.fits_evidence(&r.scores, &r.evidence)).count();
+    let by_score = set.iter().filter(|r| !c.fits(&r.scores)).count();
     format!(
-        "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.1} % |",
+        "| {name} | {} | {:.3} | {:.3} | {:.3} | {:.1} % | {:.1} % |",
         set.len(),
         expected_calibration_error(&probs, &exact, 10),
         probs.iter().sum::<f64>() / n,
         exact.iter().filter(|&&e| e).count() as f64 / n,
         100.0 * no_fit as f64 / n,
+        100.0 * by_score as f64 / n,
     )
 }
 
@@ -120,6 +131,7 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     let params = args.generator.grounding();
     let val = grounding_scenes_with(&params, args.seed, args.count, "ground_val_")?;
     let fit_set = rank_all(&ranker, &encoder, &val, false)?;
+    let fit_absent = rank_all(&ranker, &encoder, &val, true)?;
     let mut c = Confidence::default();
     let examples: Vec<([f64; 3], bool)> = fit_set.iter().map(|r| (c.features(&r.scores), r.exact)).collect();
     c.fit(&examples);
@@ -127,12 +139,16 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     bests.sort_by(f64::total_cmp);
     let k = ((args.false_no_fit * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
     c.no_fit_below = bests.get(k).copied().unwrap_or(f64::NEG_INFINITY);
+    let labelled: Vec<(&Evidence, bool)> =
+        fit_set.iter().map(|r| (&r.evidence, false)).chain(fit_absent.iter().map(|r| (&r.evidence, true))).collect();
+    c.absent = Some(AbsentModel::fit(&labelled, args.false_no_fit));
 
     let test = grounding_scenes_with(&params, args.test_seed, args.test_count, "ground_test_")?;
     let mut behind = test.clone();
     crate::grounding::turn_robots(&mut behind, std::f64::consts::PI);
     let mut sets = vec![
         ("validation (fitted on)", fit_set),
+        ("validation, target removed", fit_absent),
         ("test", rank_all(&ranker, &encoder, &test, false)?),
         ("test, robot facing away", rank_all(&ranker, &encoder, &behind, false)?),
         ("test, target removed", rank_all(&ranker, &encoder, &test, true)?),
@@ -151,27 +167,49 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
         args.test_seed,
         args.test_count
     );
-    println!("| scenes | count | ECE (10 bins) | mean probability | exact | called no_group_fits |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| scenes | count | ECE (10 bins) | mean probability | exact | called no_group_fits | by the best score alone |"
+    );
+    println!("|---|---|---|---|---|---|---|");
     for (name, set) in &sets {
         println!("{}", report(name, &c, set));
     }
     println!(
-        "\nThe threshold's trade-off (validation quantile -> threshold, test called no_group_fits, target removed called so):\n"
+        "\nThe thresholds' trade-off (validation scenes called no_group_fits -> test, and test with the target removed, called so; by the evidence model, and by the best score alone):\n"
     );
-    println!("| validation quantile | threshold | test | test, target removed |\n|---|---|---|---|");
+    println!(
+        "| validation quantile | evidence: test | evidence: target removed | score threshold | score: test | score: target removed |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let labelled: Vec<(&Evidence, bool)> =
+        sets[0].1.iter().map(|r| (&r.evidence, false)).chain(sets[1].1.iter().map(|r| (&r.evidence, true))).collect();
     for q in [0.0025, 0.005, 0.01, 0.02, 0.05] {
         let k = ((q * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
-        let t = Confidence { no_fit_below: bests[k], ..c.clone() };
-        let share =
-            |set: &[Ranked]| 100.0 * set.iter().filter(|r| !t.fits(&r.scores)).count() as f64 / set.len().max(1) as f64;
+        let by_score = Confidence { no_fit_below: bests[k], absent: None, ..c.clone() };
+        let by_evidence = Confidence { absent: Some(AbsentModel::fit(&labelled, q)), ..c.clone() };
+        let share = |t: &Confidence, set: &[Ranked]| {
+            100.0 * set.iter().filter(|r| !t.fits_evidence(&r.scores, &r.evidence)).count() as f64
+                / set.len().max(1) as f64
+        };
         println!(
-            "| {:.2} % | {:+.3} | {:.1} % | {:.1} % |",
+            "| {:.2} % | {:.1} % | {:.1} % | {:+.3} | {:.1} % | {:.1} % |",
             100.0 * q,
-            t.no_fit_below,
-            share(&sets[1].1),
-            share(&sets[3].1)
+            share(&by_evidence, &sets[2].1),
+            share(&by_evidence, &sets[4].1),
+            by_score.no_fit_below,
+            share(&by_score, &sets[2].1),
+            share(&by_score, &sets[4].1)
         );
+    }
+    if let Some(file) = &args.dump {
+        let mut lines = String::new();
+        for (name, set) in &sets {
+            for r in set {
+                let row = serde_json::json!({"set": name, "cue": format!("{:?}", r.cue), "exact": r.exact, "features": r.evidence.features});
+                lines.push_str(&format!("{row}\n"));
+            }
+        }
+        std::fs::write(file, lines)?;
     }
     let out = args.out.clone().unwrap_or(dir);
     c.save(&out)?;

@@ -301,6 +301,28 @@ impl Prepared {
         groupjoin_ranker::rank_features_with(model, &self.features, text, &self.members)
     }
 
+    /// What `ranking` (of these candidates, for `instruction`) says about whether the
+    /// asked-for group is in view ([`groupjoin_ranker::evidence`]).
+    pub fn evidence(
+        &self,
+        ranking: &Ranking,
+        instruction: &str,
+        text: &TextFeatures,
+    ) -> groupjoin_ranker::evidence::Evidence {
+        let best: Vec<_> = self.candidates[ranking.best]
+            .iter()
+            .filter_map(|id| self.people.iter().find(|p| p.id == *id).map(|p| (p.position, p.facing())))
+            .collect();
+        groupjoin_ranker::evidence::Evidence::new(
+            &ranking.scores,
+            &best,
+            &ranking.topology_probs,
+            instruction,
+            &text.embedding,
+            &self.landmarks,
+        )
+    }
+
     /// As [`Prepared::rank`], with the count `instruction` states as a prior on the
     /// candidates' sizes and a crowd's candidates ranked in their local scenes, as the
     /// pipeline ranks ([`groupjoin_ranker::Ranker::rank_instruction`]).

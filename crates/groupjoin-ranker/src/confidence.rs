@@ -5,8 +5,12 @@
 //! group of a clean request in another scene. So the probability is a logistic
 //! regression (Platt scaling) on three features of one ranking: the best score, its
 //! margin over the runner-up and its softmax share, fitted on held-out validation
-//! scenes. "No group fits" is a threshold on the best raw score: an instruction that no
-//! candidate matches scores low for every candidate.
+//! scenes. "No group fits" is a second logistic model ([`AbsentModel`]) on the ranking's
+//! [`Evidence`] (the scores, whether the best candidate stands at the landmark the
+//! instruction names, whether its shape is the topology the instruction names), fitted
+//! on validation scenes with and without their target, its threshold set for a chosen
+//! share of false alarms. Files written before it decide by a threshold on the best raw
+//! score alone ([`Confidence::no_fit_below`]).
 //!
 //! Both are our addition to the paper's section "Hypothesis Ranking"; `groupjoin train
 //! calibration` fits them and writes `calibration.json` beside the ranker's weights.
@@ -15,6 +19,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::evidence::{EVIDENCE_FEATURES, Evidence};
 use crate::{RankerError, Result};
 
 /// The calibration file's name in a ranker directory.
@@ -34,6 +39,59 @@ pub struct Confidence {
     /// Whether the weights were fitted; a file on disk always was.
     #[serde(default = "fitted")]
     pub fitted: bool,
+    /// The "no group fits" model on a ranking's evidence; without it (files written
+    /// before it), [`Confidence::no_fit_below`] alone decides.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub absent: Option<AbsentModel>,
+}
+
+/// The probability that the asked-for group is not in view, a logistic regression on a
+/// ranking's [`Evidence`], and the probability above which "no group fits" is answered.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AbsentModel {
+    /// Logistic weights on [`Evidence::features`].
+    pub weights: Vec<f64>,
+    /// Logistic bias.
+    pub bias: f64,
+    /// "No group fits" from this probability of absence up.
+    pub threshold: f64,
+}
+
+impl AbsentModel {
+    /// The probability that the asked-for group is not in view.
+    pub fn probability(&self, evidence: &Evidence) -> f64 {
+        sigmoid(self.bias + self.weights.iter().zip(evidence.features).map(|(w, x)| w * x).sum::<f64>())
+    }
+
+    /// Whether "no group fits".
+    pub fn absent(&self, evidence: &Evidence) -> bool {
+        self.probability(evidence) >= self.threshold
+    }
+
+    /// Fits the model to `examples` (evidence, whether the asked-for group was absent)
+    /// and sets the threshold so that a share `false_absent` of the present examples is
+    /// called absent.
+    pub fn fit(examples: &[(&Evidence, bool)], false_absent: f64) -> Self {
+        let rows: Vec<(&[f64], bool)> = examples.iter().map(|(e, y)| (e.features.as_slice(), *y)).collect();
+        let (bias, weights) = fit_logistic(&rows, EVIDENCE_FEATURES);
+        let mut model = Self { weights, bias, threshold: 1.0 };
+        let mut present: Vec<f64> = examples.iter().filter(|(_, y)| !y).map(|(e, _)| model.probability(e)).collect();
+        present.sort_by(|a, b| b.total_cmp(a));
+        let k = (false_absent * present.len() as f64).floor() as usize;
+        // Strictly above the (k+1)-th highest present probability: at most k are called absent.
+        model.threshold = present.get(k).map_or(0.5, |p| p + 1e-12).min(1.0);
+        model
+    }
+
+    fn check(&self) -> std::result::Result<(), String> {
+        if self.weights.len() != EVIDENCE_FEATURES {
+            return Err(format!("absent.weights must have {EVIDENCE_FEATURES} weights, one per evidence feature"));
+        }
+        if !(self.weights.iter().all(|w| w.is_finite()) && self.bias.is_finite() && self.threshold.is_finite()) {
+            return Err("absent.weights, bias and threshold must be finite".into());
+        }
+        Ok(())
+    }
 }
 
 fn fitted() -> bool {
@@ -44,7 +102,14 @@ impl Default for Confidence {
     /// An uncalibrated stand-in (softmax share at temperature 0.1, never "no fit"), for a
     /// ranker directory without `calibration.json`.
     fn default() -> Self {
-        Self { weights: [0.0; 3], bias: 0.0, temperature: 0.1, no_fit_below: f64::NEG_INFINITY, fitted: false }
+        Self {
+            weights: [0.0; 3],
+            bias: 0.0,
+            temperature: 0.1,
+            no_fit_below: f64::NEG_INFINITY,
+            fitted: false,
+            absent: None,
+        }
     }
 }
 
@@ -76,35 +141,22 @@ impl Confidence {
         scores.iter().any(|&s| f64::from(s) >= self.no_fit_below)
     }
 
+    /// Whether any candidate fits, on the ranking's evidence when there is an
+    /// [`AbsentModel`], else as [`Confidence::fits`].
+    pub fn fits_evidence(&self, scores: &[f32], evidence: &Evidence) -> bool {
+        match &self.absent {
+            Some(model) => !model.absent(evidence),
+            None => self.fits(scores),
+        }
+    }
+
     /// Fits the logistic weights to `examples` (features, whether the best candidate was
     /// exactly right) by Newton's method on the log-likelihood, with a small ridge.
     pub fn fit(&mut self, examples: &[([f64; 3], bool)]) {
-        let mut w = [0.0f64; 4]; // bias, weights
-        for _ in 0..50 {
-            let mut grad = [0.0f64; 4];
-            let mut hess = nalgebra::Matrix4::<f64>::identity() * 1e-3;
-            for (f, y) in examples {
-                let x = [1.0, f[0], f[1], f[2]];
-                let p = sigmoid(x.iter().zip(&w).map(|(a, b)| a * b).sum());
-                let r = f64::from(u8::from(*y)) - p;
-                for i in 0..4 {
-                    grad[i] += r * x[i];
-                    for j in 0..4 {
-                        hess[(i, j)] += p * (1.0 - p) * x[i] * x[j];
-                    }
-                }
-            }
-            let Some(inv) = hess.try_inverse() else { break };
-            let step = inv * nalgebra::Vector4::from(grad);
-            for i in 0..4 {
-                w[i] += step[i];
-            }
-            if step.norm() < 1e-9 {
-                break;
-            }
-        }
-        self.bias = w[0];
-        self.weights = [w[1], w[2], w[3]];
+        let rows: Vec<(&[f64], bool)> = examples.iter().map(|(f, y)| (f.as_slice(), *y)).collect();
+        let (bias, w) = fit_logistic(&rows, 3);
+        self.bias = bias;
+        self.weights = [w[0], w[1], w[2]];
         self.fitted = true;
     }
 
@@ -127,6 +179,9 @@ impl Confidence {
                 source: "weights, bias and temperature must be finite, the temperature positive".into(),
             });
         }
+        if let Some(Err(why)) = c.absent.as_ref().map(AbsentModel::check) {
+            return Err(RankerError::Calibration { file, source: why.into() });
+        }
         Ok(c)
     }
 
@@ -141,7 +196,31 @@ impl Confidence {
     }
 }
 
-fn sigmoid(z: f64) -> f64 {
+/// A logistic regression of `outcomes` on `width` features: `(bias, weights)`, by
+/// Newton's method on the log-likelihood with a small ridge (1e-3 on every coefficient).
+pub fn fit_logistic(examples: &[(&[f64], bool)], width: usize) -> (f64, Vec<f64>) {
+    let k = width + 1;
+    let mut w = nalgebra::DVector::<f64>::zeros(k); // bias, weights
+    for _ in 0..50 {
+        let mut grad = nalgebra::DVector::<f64>::zeros(k);
+        let mut hess = nalgebra::DMatrix::<f64>::identity(k, k) * 1e-3;
+        for (f, y) in examples {
+            let x = nalgebra::DVector::from_iterator(k, std::iter::once(1.0).chain(f.iter().copied().take(width)));
+            let p = sigmoid(x.dot(&w));
+            grad += &x * (f64::from(u8::from(*y)) - p);
+            hess += (&x * x.transpose()) * (p * (1.0 - p));
+        }
+        let Some(step) = hess.lu().solve(&grad) else { break };
+        w += &step;
+        if step.norm() < 1e-9 {
+            break;
+        }
+    }
+    (w[0], w.iter().skip(1).copied().collect())
+}
+
+/// The logistic function.
+pub fn sigmoid(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
 }
 

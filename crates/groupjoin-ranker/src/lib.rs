@@ -46,6 +46,7 @@ pub use candle_nn;
 
 pub mod confidence;
 pub mod count;
+pub mod evidence;
 pub mod features;
 pub mod local;
 pub mod model;
