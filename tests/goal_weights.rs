@@ -13,9 +13,9 @@ use groupjoin_sim::{SimParams, scene_at};
 /// Figures on the first 100 validation scenes (`groupjoin simulate --count 2000 --seed 2`),
 /// as recorded in weights/goal/PROVENANCE.md: pose validity of the lowest-energy mode, and
 /// of 10 samples (seed 0) as mean over the sample indices, each pose through the energy
-/// cut-off and the clearance check as the pipeline returns them (99.8 % before those).
+/// cut-off and the clearance check as the pipeline returns them.
 const MODE_POSE_100: f64 = 100.0;
-const SAMPLE_POSE_100: f64 = 99.9;
+const SAMPLE_POSE_100: f64 = 100.0;
 
 fn dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name)

@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use anyhow::Context;
+
 use groupjoin::goal::{Config as GoalConfig, GoalModel};
 use groupjoin::ranker::{Config as RankerConfig, Ranker};
 use groupjoin::scene::Scene;
@@ -110,21 +112,25 @@ impl RunArgs {
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct TrainGoalArgs {
-    /// Training scenes.
-    #[arg(long)]
-    train: PathBuf,
+    /// Training scene directories (one or more: `--train A B`).
+    #[arg(long, num_args = 1.., required = true)]
+    train: Vec<PathBuf>,
     /// Validation scenes (the first --val-count are scored after every epoch).
     #[arg(long)]
     val: PathBuf,
     /// Validation scenes scored per epoch.
     #[arg(long, default_value_t = 300)]
     val_count: usize,
-    /// Use only the first N training scenes.
+    /// Use only the first N scenes of each training directory.
     #[arg(long)]
     limit: Option<usize>,
     /// Seed (initialisation, twins and shuffling).
     #[arg(long, default_value_t = 7)]
     seed: u64,
+    /// The network's configuration, a `config.json` (fields left out take their
+    /// defaults) [default: `Config::default()`; with --init, that directory's].
+    #[arg(long)]
+    config: Option<PathBuf>,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -182,9 +188,10 @@ pub(crate) fn report(history: &[EpochRecord], t0: std::time::Instant, figure: &s
 
 fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
-    let mut train_scenes = load_dir(&args.train)?;
-    if let Some(n) = args.limit {
-        train_scenes.truncate(n);
+    let mut train_scenes = Vec::new();
+    for dir in &args.train {
+        let scenes = load_dir(dir)?;
+        train_scenes.extend(scenes.into_iter().take(args.limit.unwrap_or(usize::MAX)));
     }
     let (train_scenes, twins) = with_twins(train_scenes, args.seed);
     eprintln!("{} training scenes, of which {twins} queue-as-audience twins", train_scenes.len());
@@ -192,7 +199,7 @@ fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
     let encoder = TextEncoder::from_dir(args.run.text())?;
     let embeddings = embed_instructions(&encoder, train_scenes.iter().chain(&val_scenes))?;
     eprintln!("embedded {} instructions in {:.1} s", embeddings.len(), t0.elapsed().as_secs_f64());
-    let cfg = GoalConfig::default();
+    let cfg = goal_config(args)?;
     let samples = goal_samples(&train_scenes, &embeddings, &cfg)?;
     let validation = GoalValidation::new(&val_scenes, &embeddings, &cfg)?;
     eprintln!("built {} samples in {:.1} s", samples.len(), t0.elapsed().as_secs_f64());
@@ -205,6 +212,17 @@ fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
     GoalModel::from_dir(&out)?;
     report(&history, t0, "validation %", &out);
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--config`, else the `--init` directory's configuration, else the defaults.
+fn goal_config(args: &TrainGoalArgs) -> anyhow::Result<GoalConfig> {
+    let file = match (&args.config, &args.run.init) {
+        (Some(file), _) => file.clone(),
+        (None, Some(dir)) => dir.join("config.json"),
+        (None, None) => return Ok(GoalConfig::default()),
+    };
+    let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a goal decoder configuration", file.display()))
 }
 
 fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {

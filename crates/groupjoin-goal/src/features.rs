@@ -13,7 +13,16 @@
 //! 5. attention: the mean over members of known facing of `cos` of the angle between a
 //!    member's facing and the direction to the cell (where the group looks);
 //! 6. and 7. cos and sin of the nearest member's facing in the frame;
-//! 8. and 9. the cell's x and y in map units / half.
+//! 8. and 9. the cell's x and y in map units / half;
+//! 10. local attention: `cos` of the angle between the nearest member's facing and the
+//!     direction from that member to the cell (-1 right behind them), 0 when unknown;
+//! 11. and 12. the unit direction from the nearest member to *their* nearest fellow
+//!     member, in the frame (0 for a group of one).
+//!
+//! Channels 10 to 12 came with the broad simulator's snaking and L-shaped queues: what
+//! is behind a queue's tail, and which way its line runs there, are local, and the
+//! group-wide channels 5 to 7 describe the line's overall direction instead. A model
+//! reads the first `Config::channels` of them (10 for weights trained before).
 //!
 //! Metric distances are given directly because the rules that make a spot joinable are
 //! metric (0.5 to 1.2 m), while the map itself is in units of the global scale.
@@ -23,8 +32,10 @@ use groupjoin_geometry::{Obstacle, Person};
 
 use crate::frame::MapFrame;
 
-/// Number of raster channels.
-pub const CHANNELS: usize = 10;
+/// Number of raster channels computed.
+pub const CHANNELS: usize = 13;
+/// Number of raster channels before the local ones (10 to 12) were added.
+pub const LEGACY_CHANNELS: usize = 10;
 /// The raster channel that marks blocked cells (the free-space mask of the output).
 pub const BLOCKED_CHANNEL: usize = 4;
 /// Features of a person token: `(x, y, u, v)`.
@@ -109,18 +120,38 @@ impl Features {
         let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =
             input.members.iter().filter_map(|m| m.facing().map(|f| (m.position, f))).collect();
         let sigma2 = 2.0 * 0.25f64.powi(2);
+        // Each member's unit direction to their nearest fellow member, in the frame.
+        let fellow: Vec<(f64, f64)> = input
+            .members
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let nearest = input
+                    .members
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, o)| o.position - m.position)
+                    .min_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
+                nearest.and_then(|d| d.try_normalize(1e-9)).map_or((0.0, 0.0), |d| {
+                    let l = facing(-frame.pose.yaw);
+                    (l.x * d.x - l.y * d.y, l.y * d.x + l.x * d.y)
+                })
+            })
+            .collect();
         for iy in 0..size {
             for ix in 0..size {
                 let p = frame.cell_center(ix, iy);
                 let i = iy * size + ix;
-                let (mut dm, mut nearest) = (f64::INFINITY, None);
-                for m in input.members {
+                let (mut dm, mut nearest) = (f64::INFINITY, 0);
+                for (k, m) in input.members.iter().enumerate() {
                     let d = (m.position - p).norm();
                     if d < dm {
                         dm = d;
-                        nearest = Some(m);
+                        nearest = k;
                     }
                 }
+                let member = input.members.get(nearest);
                 let db = input.others.iter().map(|o| (o.position - p).norm()).fold(f64::INFINITY, f64::min);
                 let dp = dm.min(db);
                 let blocked =
@@ -131,10 +162,14 @@ impl Features {
                     known.iter().map(|(q, f)| (p - q).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d))).sum::<f64>()
                         / known.len() as f64
                 };
-                let (fc, fs) = nearest.and_then(|m| m.yaw).map_or((0.0, 0.0), |y| {
+                let (fc, fs) = member.and_then(|m| m.yaw).map_or((0.0, 0.0), |y| {
                     let l = y - frame.pose.yaw;
                     (l.cos(), l.sin())
                 });
+                let local_attention = member
+                    .and_then(|m| m.facing().zip((p - m.position).try_normalize(1e-9)))
+                    .map_or(0.0, |(f, d)| f.dot(&d));
+                let (fellow_x, fellow_y) = fellow.get(nearest).copied().unwrap_or_default();
                 let local = frame.to_local(&p);
                 let values = [
                     (-dm * dm / sigma2).exp(),
@@ -147,6 +182,9 @@ impl Features {
                     fs,
                     local.x / half,
                     local.y / half,
+                    local_attention,
+                    fellow_x,
+                    fellow_y,
                 ];
                 for (c, v) in values.into_iter().enumerate() {
                     raster[c * n + i] = v as f32;
@@ -191,5 +229,40 @@ impl Features {
     /// Whether token `k` is a member of the group (either facing code, not padding).
     pub fn is_member(&self, k: usize) -> bool {
         self.mask[k] > 0.0 && matches!(self.membership[k], MEMBER | MEMBER_UNKNOWN_FACING)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn channel(f: &Features, c: usize, world: Point2) -> f32 {
+        let (ix, iy) = f.frame.world_to_cell(&world).expect("on the map");
+        f.raster[c * f.frame.len() + iy * f.frame.size + ix]
+    }
+
+    #[test]
+    fn the_local_channels_read_behind_a_tail_and_along_its_line() {
+        // A line facing +x, then turning: the tail at (0, -1.6) faces +y towards (0, -0.8).
+        let spots = [(2.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, -0.8, 1.57), (0.0, -1.6, 1.57)];
+        let members: Vec<Person> = spots
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y, yaw))| Person::new(i as u32, Point2::new(x, y), Some(yaw)))
+            .collect();
+        let text = vec![0.0f32; 4];
+        let input = GoalInput { members: &members, others: &[], obstacles: &[], robot_radius: 0.3, text: &text };
+        let f = Features::new(&input, 3.0, 48, 32);
+        assert_eq!(f.raster.len(), CHANNELS * f.frame.len());
+        // Right behind the tail: its own facing points away from the cell.
+        let behind = Point2::new(0.0, -2.3);
+        assert!(channel(&f, 10, behind) < -0.95, "{}", channel(&f, 10, behind));
+        // Its nearest fellow is straight ahead along +y, whatever the line does further on.
+        let ahead = f.frame.to_local(&Point2::new(0.0, -0.6)) - f.frame.to_local(&Point2::new(0.0, -1.6));
+        let ahead = ahead / ahead.norm();
+        assert!((f64::from(channel(&f, 11, behind)) - ahead.x).abs() < 1e-3);
+        assert!((f64::from(channel(&f, 12, behind)) - ahead.y).abs() < 1e-3);
+        // Beside the head, which looks away from the line: in front of it.
+        assert!(channel(&f, 10, Point2::new(2.7, 0.0)) > 0.95);
     }
 }

@@ -53,7 +53,9 @@ pub struct Config {
     /// Width of the instruction embedding (default: `384`, all-MiniLM-L6-v2).
     #[serde(default = "default_text_dim")]
     pub text_dim: usize,
-    /// Channels of the first raster level; doubled twice going down (default: `16`).
+    /// Channels of the first raster level; doubled twice going down (default: `10`,
+    /// which keeps a 20-person prediction under 8 ms on two cores; the first weights
+    /// had `16`).
     #[serde(default = "default_base")]
     pub base: usize,
     /// Sampling temperature on the energy (default: `0.05`).
@@ -66,6 +68,11 @@ pub struct Config {
     /// Width of the global scale's encoding (default: `16`).
     #[serde(default = "default_scale_dim")]
     pub scale_dim: usize,
+    /// Raster channels read, the first of [`crate::features::CHANNELS`] (default: `13`;
+    /// `10`, [`crate::features::LEGACY_CHANNELS`], when a `config.json` leaves it out, as
+    /// those written before the local channels did).
+    #[serde(default = "legacy_channels")]
+    pub channels: usize,
     /// Channels at the bottleneck, `size / 8` cells a side (default: `64`).
     #[serde(default = "default_bottleneck")]
     pub bottleneck: usize,
@@ -95,8 +102,11 @@ fn default_scale_dim() -> usize {
 fn default_bottleneck() -> usize {
     64
 }
+fn legacy_channels() -> usize {
+    crate::features::LEGACY_CHANNELS
+}
 fn default_base() -> usize {
-    16
+    10
 }
 fn default_temperature() -> f64 {
     0.05
@@ -115,6 +125,7 @@ impl Default for Config {
             cond_dim: default_cond_dim(),
             scale_dim: default_scale_dim(),
             bottleneck: default_bottleneck(),
+            channels: CHANNELS,
         }
     }
 }
@@ -179,6 +190,9 @@ impl Model {
         if !cfg.size.is_multiple_of(8) {
             candle_core::bail!("config.size must be a multiple of 8, got {}", cfg.size);
         }
+        if !(1..=CHANNELS).contains(&cfg.channels) {
+            candle_core::bail!("config.channels must be 1 to {CHANNELS}, got {}", cfg.channels);
+        }
         let (p, c1) = (cfg.person_dim, cfg.base);
         let (c2, c3) = (2 * c1, 4 * c1);
         let (cond, scale, bottleneck) = (cfg.cond_dim, cfg.scale_dim, cfg.bottleneck);
@@ -191,7 +205,7 @@ impl Model {
             film_person: linear(cond, 2 * p, vb.pp("film.people"))?,
             film_bottleneck: linear(cond, 2 * bottleneck, vb.pp("film.bottleneck"))?,
             to_map: linear(2 * p, bottleneck * (cfg.size / 8).pow(2), vb.pp("to_map"))?,
-            e1: conv(CHANNELS, c1, 1, vb.pp("enc1"))?,
+            e1: conv(cfg.channels, c1, 1, vb.pp("enc1"))?,
             e2: conv(c1, c2, 2, vb.pp("enc2"))?,
             e3: conv(c2, c3, 2, vb.pp("enc3"))?,
             e4: conv(c3, bottleneck, 2, vb.pp("enc4"))?,
@@ -229,7 +243,12 @@ impl Model {
         let bottleneck = self.cfg.bottleneck;
         let global = self.to_map.forward(&pooled)?.relu()?.reshape((b, bottleneck, s8, s8))?;
         // Raster encoder.
-        let e1 = self.e1.forward(&x.raster)?.relu()?;
+        let raster = if self.cfg.channels < x.raster.dim(1)? {
+            x.raster.narrow(1, 0, self.cfg.channels)?.contiguous()?
+        } else {
+            x.raster.clone()
+        };
+        let e1 = self.e1.forward(&raster)?.relu()?;
         let e2 = self.e2.forward(&e1)?.relu()?;
         let e3 = self.e3.forward(&e2)?.relu()?;
         let e4 = self.e4.forward(&e3)?.relu()?;
