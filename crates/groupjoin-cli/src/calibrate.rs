@@ -139,9 +139,6 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     bests.sort_by(f64::total_cmp);
     let k = ((args.false_no_fit * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
     c.no_fit_below = bests.get(k).copied().unwrap_or(f64::NEG_INFINITY);
-    let labelled: Vec<(&Evidence, bool)> =
-        fit_set.iter().map(|r| (&r.evidence, false)).chain(fit_absent.iter().map(|r| (&r.evidence, true))).collect();
-    c.absent = Some(AbsentModel::fit(&labelled, args.false_no_fit));
 
     let test = grounding_scenes_with(&params, args.test_seed, args.test_count, "ground_test_")?;
     let mut behind = test.clone();
@@ -159,6 +156,10 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
         sets.push(("shifted split", rank_all(&ranker, &encoder, &shifted, false)?));
         sets.push(("shifted split, target removed", rank_all(&ranker, &encoder, &shifted, true)?));
     }
+    // The evidence model is fitted on the validation scenes with and without their target.
+    let labelled: Vec<(&Evidence, bool)> =
+        sets[0].1.iter().map(|r| (&r.evidence, false)).chain(sets[1].1.iter().map(|r| (&r.evidence, true))).collect();
+    c.absent = Some(AbsentModel::fit(&labelled, args.false_no_fit));
     println!(
         "Calibration ({}, seed {} x {}; test seed {} x {}): {c:?}\n",
         args.generator.describe(),
@@ -181,8 +182,6 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
         "| validation quantile | evidence: test | evidence: target removed | score threshold | score: test | score: target removed |"
     );
     println!("|---|---|---|---|---|---|");
-    let labelled: Vec<(&Evidence, bool)> =
-        sets[0].1.iter().map(|r| (&r.evidence, false)).chain(sets[1].1.iter().map(|r| (&r.evidence, true))).collect();
     for q in [0.0025, 0.005, 0.01, 0.02, 0.05] {
         let k = ((q * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
         let by_score = Confidence { no_fit_below: bests[k], absent: None, ..c.clone() };

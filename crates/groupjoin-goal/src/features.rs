@@ -29,6 +29,7 @@
 
 use groupjoin_geometry::math::{Point2, facing};
 use groupjoin_geometry::{Obstacle, Person};
+use groupjoin_social::group::nearest_fellows;
 
 use crate::frame::MapFrame;
 
@@ -115,109 +116,8 @@ impl Features {
     /// keeping the members and the `max_people - members` nearest others as tokens.
     pub fn new(input: &GoalInput<'_>, half: f64, size: usize, max_people: usize) -> Self {
         let frame = crate::frame::of_group(input.members, half, size);
-        let n = frame.len();
-        let mut raster = vec![0.0f32; CHANNELS * n];
-        let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =
-            input.members.iter().filter_map(|m| m.facing().map(|f| (m.position, f))).collect();
-        let sigma2 = 2.0 * 0.25f64.powi(2);
-        // Each member's unit direction to their nearest fellow member, in the frame.
-        let fellow: Vec<(f64, f64)> = input
-            .members
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let nearest = input
-                    .members
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != i)
-                    .map(|(_, o)| o.position - m.position)
-                    .min_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
-                nearest.and_then(|d| d.try_normalize(1e-9)).map_or((0.0, 0.0), |d| {
-                    let l = facing(-frame.pose.yaw);
-                    (l.x * d.x - l.y * d.y, l.y * d.x + l.x * d.y)
-                })
-            })
-            .collect();
-        for iy in 0..size {
-            for ix in 0..size {
-                let p = frame.cell_center(ix, iy);
-                let i = iy * size + ix;
-                let (mut dm, mut nearest) = (f64::INFINITY, 0);
-                for (k, m) in input.members.iter().enumerate() {
-                    let d = (m.position - p).norm();
-                    if d < dm {
-                        dm = d;
-                        nearest = k;
-                    }
-                }
-                let member = input.members.get(nearest);
-                let db = input.others.iter().map(|o| (o.position - p).norm()).fold(f64::INFINITY, f64::min);
-                let dp = dm.min(db);
-                let blocked =
-                    dp < PERSON_CLEARANCE || input.obstacles.iter().any(|o| o.distance(&p) < input.robot_radius);
-                let attention = if known.is_empty() {
-                    0.0
-                } else {
-                    known.iter().map(|(q, f)| (p - q).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d))).sum::<f64>()
-                        / known.len() as f64
-                };
-                let (fc, fs) = member.and_then(|m| m.yaw).map_or((0.0, 0.0), |y| {
-                    let l = y - frame.pose.yaw;
-                    (l.cos(), l.sin())
-                });
-                let local_attention = member
-                    .and_then(|m| m.facing().zip((p - m.position).try_normalize(1e-9)))
-                    .map_or(0.0, |(f, d)| f.dot(&d));
-                let (fellow_x, fellow_y) = fellow.get(nearest).copied().unwrap_or_default();
-                let local = frame.to_local(&p);
-                let values = [
-                    (-dm * dm / sigma2).exp(),
-                    (-db * db / sigma2).exp(),
-                    (dm / 3.0).min(1.0),
-                    (dp / 3.0).min(1.0),
-                    if blocked { 1.0 } else { 0.0 },
-                    attention,
-                    fc,
-                    fs,
-                    local.x / half,
-                    local.y / half,
-                    local_attention,
-                    fellow_x,
-                    fellow_y,
-                ];
-                for (c, v) in values.into_iter().enumerate() {
-                    raster[c * n + i] = v as f32;
-                }
-            }
-        }
-        let mut tokens: Vec<(f64, [f32; 4], u32)> = Vec::new();
-        let token = |p: &Person, member: bool| {
-            let l = frame.to_local(&p.position);
-            let (u, v) = p.yaw.map_or((0.0, 0.0), |y| {
-                let d = facing(y - frame.pose.yaw);
-                (d.x, d.y)
-            });
-            ([l.x as f32, l.y as f32, u as f32, v as f32], membership_index(member, p.yaw.is_some()))
-        };
-        for m in input.members {
-            let (t, k) = token(m, true);
-            tokens.push((-1.0, t, k));
-        }
-        let mut others: Vec<(f64, &Person)> =
-            input.others.iter().map(|o| ((o.position - frame.pose.position()).norm(), o)).collect();
-        others.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (d, o) in others {
-            let (t, k) = token(o, false);
-            tokens.push((d, t, k));
-        }
-        tokens.truncate(max_people);
-        let real = tokens.len();
-        let mut people: Vec<[f32; 4]> = tokens.iter().map(|t| t.1).collect();
-        let mut membership: Vec<u32> = tokens.iter().map(|t| t.2).collect();
-        people.resize(max_people, [0.0; 4]);
-        membership.resize(max_people, MEMBER);
-        let mask = (0..max_people).map(|i| if i < real { 1.0 } else { 0.0 }).collect();
+        let raster = raster(input, &frame);
+        let (people, membership, mask) = tokens(input, &frame, max_people);
         Self { frame, raster, people, membership, mask, log_scale: frame.scale.ln() as f32 }
     }
 
@@ -230,6 +130,112 @@ impl Features {
     pub fn is_member(&self, k: usize) -> bool {
         self.mask[k] > 0.0 && matches!(self.membership[k], MEMBER | MEMBER_UNKNOWN_FACING)
     }
+}
+
+/// The raster channels of `input` on `frame` ([`CHANNELS`], channel-major).
+fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
+    let n = frame.len();
+    let mut raster = vec![0.0f32; CHANNELS * n];
+    let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =
+        input.members.iter().filter_map(|m| m.facing().map(|f| (m.position, f))).collect();
+    let sigma2 = 2.0 * 0.25f64.powi(2);
+    // Each member's unit direction to their nearest fellow member, in the frame.
+    let positions: Vec<Point2> = input.members.iter().map(|m| m.position).collect();
+    let fellow: Vec<(f64, f64)> = nearest_fellows(&positions)
+        .into_iter()
+        .map(|nearest| {
+            nearest.and_then(|d| d.try_normalize(1e-9)).map_or((0.0, 0.0), |d| {
+                let l = facing(-frame.pose.yaw);
+                (l.x * d.x - l.y * d.y, l.y * d.x + l.x * d.y)
+            })
+        })
+        .collect();
+    let size = frame.size;
+    for iy in 0..size {
+        for ix in 0..size {
+            let p = frame.cell_center(ix, iy);
+            let i = iy * size + ix;
+            let (mut dm, mut nearest) = (f64::INFINITY, 0);
+            for (k, m) in input.members.iter().enumerate() {
+                let d = (m.position - p).norm();
+                if d < dm {
+                    dm = d;
+                    nearest = k;
+                }
+            }
+            let member = input.members.get(nearest);
+            let db = input.others.iter().map(|o| (o.position - p).norm()).fold(f64::INFINITY, f64::min);
+            let dp = dm.min(db);
+            let blocked = dp < PERSON_CLEARANCE || input.obstacles.iter().any(|o| o.distance(&p) < input.robot_radius);
+            let attention = if known.is_empty() {
+                0.0
+            } else {
+                known.iter().map(|(q, f)| (p - q).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d))).sum::<f64>()
+                    / known.len() as f64
+            };
+            let (fc, fs) = member.and_then(|m| m.yaw).map_or((0.0, 0.0), |y| {
+                let l = y - frame.pose.yaw;
+                (l.cos(), l.sin())
+            });
+            let local_attention = member
+                .and_then(|m| m.facing().zip((p - m.position).try_normalize(1e-9)))
+                .map_or(0.0, |(f, d)| f.dot(&d));
+            let (fellow_x, fellow_y) = fellow.get(nearest).copied().unwrap_or_default();
+            let local = frame.to_local(&p);
+            let values = [
+                (-dm * dm / sigma2).exp(),
+                (-db * db / sigma2).exp(),
+                (dm / 3.0).min(1.0),
+                (dp / 3.0).min(1.0),
+                if blocked { 1.0 } else { 0.0 },
+                attention,
+                fc,
+                fs,
+                local.x / frame.half,
+                local.y / frame.half,
+                local_attention,
+                fellow_x,
+                fellow_y,
+            ];
+            for (c, v) in values.into_iter().enumerate() {
+                raster[c * n + i] = v as f32;
+            }
+        }
+    }
+    raster
+}
+
+/// The person tokens, membership codes and mask: the members, then the nearest others,
+/// `max_people` in all (zero-padded).
+fn tokens(input: &GoalInput<'_>, frame: &MapFrame, max_people: usize) -> (Vec<[f32; 4]>, Vec<u32>, Vec<f32>) {
+    let mut tokens: Vec<(f64, [f32; 4], u32)> = Vec::new();
+    let token = |p: &Person, member: bool| {
+        let l = frame.to_local(&p.position);
+        let (u, v) = p.yaw.map_or((0.0, 0.0), |y| {
+            let d = facing(y - frame.pose.yaw);
+            (d.x, d.y)
+        });
+        ([l.x as f32, l.y as f32, u as f32, v as f32], membership_index(member, p.yaw.is_some()))
+    };
+    for m in input.members {
+        let (t, k) = token(m, true);
+        tokens.push((-1.0, t, k));
+    }
+    let mut others: Vec<(f64, &Person)> =
+        input.others.iter().map(|o| ((o.position - frame.pose.position()).norm(), o)).collect();
+    others.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (d, o) in others {
+        let (t, k) = token(o, false);
+        tokens.push((d, t, k));
+    }
+    tokens.truncate(max_people);
+    let real = tokens.len();
+    let mut people: Vec<[f32; 4]> = tokens.iter().map(|t| t.1).collect();
+    let mut membership: Vec<u32> = tokens.iter().map(|t| t.2).collect();
+    people.resize(max_people, [0.0; 4]);
+    membership.resize(max_people, MEMBER);
+    let mask = (0..max_people).map(|i| if i < real { 1.0 } else { 0.0 }).collect();
+    (people, membership, mask)
 }
 
 #[cfg(test)]

@@ -8,6 +8,7 @@
 
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_social::Topology;
+use groupjoin_social::group::{centroid, nearest_fellows};
 
 use crate::features::LandmarkInput;
 
@@ -45,18 +46,13 @@ pub fn shape_scores(members: &[(Point2, Option<Vector2>)]) -> [f64; Topology::CO
     if n < 2 {
         return [0.0; Topology::COUNT];
     }
-    let c = Point2::from(members.iter().map(|(p, _)| p.coords).sum::<Vector2>() / n as f64);
+    let positions: Vec<Point2> = members.iter().map(|(p, _)| *p).collect();
+    let c = centroid(&positions);
     let aligned = members.iter().filter_map(|(_, f)| *f).sum::<Vector2>().norm() / n as f64;
     let (mut inward, mut along) = (0.0, 0.0);
-    for (i, (p, f)) in members.iter().enumerate() {
+    for ((p, f), fellow) in members.iter().zip(nearest_fellows(&positions)) {
         let Some(f) = f else { continue };
         inward += (c - p).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d).max(0.0));
-        let fellow = members
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, (q, _))| q - p)
-            .min_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
         along += fellow.and_then(|d| d.try_normalize(1e-9)).map_or(0.0, |d| f.dot(&d).abs());
     }
     let (inward, along) = (inward / n as f64, along / n as f64);

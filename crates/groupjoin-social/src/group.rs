@@ -21,6 +21,24 @@ pub fn mean_distance(points: &[Point2], c: &Point2) -> f64 {
     points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
 }
 
+/// Each point's offset to the nearest other point (`None` for a lone point): for a
+/// queue's tail, the way the line runs; the goal decoder's local raster channels and the
+/// ranker's shape scores read it.
+pub fn nearest_fellows(points: &[Point2]) -> Vec<Option<Vector2>> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            points
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, q)| q - p)
+                .min_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()))
+        })
+        .collect()
+}
+
 /// Distance from `p` to the segment `a -> b` (the geometry crate's, which the planner
 /// shares).
 pub use groupjoin_geometry::math::segment_distance;
