@@ -78,9 +78,10 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     text: Option<PathBuf>,
     /// Fine-tune: start from this model directory's weights (its model.safetensors, the
-    /// same configuration) rather than from a random initialisation.
+    /// same names and shapes; variables it lacks keep the seeded initialisation) rather
+    /// than from a random initialisation.
     #[arg(long)]
-    init: Option<PathBuf>,
+    pub(crate) init: Option<PathBuf>,
 }
 
 /// A model's defaults for [`RunArgs`].
@@ -155,6 +156,12 @@ pub(crate) struct TrainRankerArgs {
     /// Seed of the initialisation, negatives and shuffling.
     #[arg(long, default_value_t = 7)]
     train_seed: u64,
+    /// The network's configuration, a `config.json` (fields left out take their file
+    /// defaults) [default: `Config::default()`; with --init, that directory's]. With
+    /// --init, variables the initial weights lack (a new readout, say) start from the
+    /// seeded initialisation.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// The scenes' generator (`--broad` for the broad one; the shifted split is refused).
     #[command(flatten)]
     generator: crate::generator::GeneratorArgs,
@@ -199,7 +206,7 @@ fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
     let encoder = TextEncoder::from_dir(args.run.text())?;
     let embeddings = embed_instructions(&encoder, train_scenes.iter().chain(&val_scenes))?;
     eprintln!("embedded {} instructions in {:.1} s", embeddings.len(), t0.elapsed().as_secs_f64());
-    let cfg = goal_config(args)?;
+    let cfg: GoalConfig = model_config(args.config.as_deref(), args.run.init.as_deref(), "goal decoder")?;
     let samples = goal_samples(&train_scenes, &embeddings, &cfg)?;
     let validation = GoalValidation::new(&val_scenes, &embeddings, &cfg)?;
     eprintln!("built {} samples in {:.1} s", samples.len(), t0.elapsed().as_secs_f64());
@@ -214,21 +221,26 @@ fn train_goal(args: &TrainGoalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `--config`, else the `--init` directory's configuration, else the defaults.
-fn goal_config(args: &TrainGoalArgs) -> anyhow::Result<GoalConfig> {
-    let file = match (&args.config, &args.run.init) {
-        (Some(file), _) => file.clone(),
+/// `config`, else the `init` directory's configuration, else the defaults; `what` names
+/// the model in errors.
+fn model_config<C: serde::de::DeserializeOwned + Default>(
+    config: Option<&Path>,
+    init: Option<&Path>,
+    what: &str,
+) -> anyhow::Result<C> {
+    let file = match (config, init) {
+        (Some(file), _) => file.to_path_buf(),
         (None, Some(dir)) => dir.join("config.json"),
-        (None, None) => return Ok(GoalConfig::default()),
+        (None, None) => return Ok(C::default()),
     };
     let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not a goal decoder configuration", file.display()))
+    serde_json::from_str(&text).with_context(|| format!("{}: not a {what} configuration", file.display()))
 }
 
 fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let encoder = TextEncoder::from_dir(args.run.text())?;
-    let cfg = RankerConfig::default();
+    let cfg: RankerConfig = model_config(args.config.as_deref(), args.run.init.as_deref(), "ranker")?;
     let labels = Labels::new(&encoder);
     let generator = &args.generator;
     anyhow::ensure!(

@@ -136,6 +136,39 @@ pub fn reseed(varmap: &VarMap, seed: u64, rules: ReseedRules<'_>) -> Result<()> 
     Ok(())
 }
 
+/// Loads into `varmap` every variable that `file` holds, and returns the names of those
+/// it does not hold, which keep their initialisation: a model grown from an older one
+/// (a new head, say) starts from the older one's weights wherever the names agree.
+///
+/// # Errors
+/// [`NnError::Weights`] for a file that cannot be read, holds none of the variables, or
+/// holds one with another shape (another configuration).
+pub fn load_matching(varmap: &VarMap, file: &Path) -> Result<Vec<String>> {
+    let weights_error = |source| NnError::Weights { file: file.to_path_buf(), source };
+    let data = varmap.data().lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = data.values().next().map_or(candle_core::Device::Cpu, |v| v.device().clone());
+    let stored = candle_core::safetensors::load(file, &device).map_err(weights_error)?;
+    let mut fresh = Vec::new();
+    for (name, var) in data.iter() {
+        match stored.get(name) {
+            Some(t) if t.shape() == var.shape() => var.set(t).map_err(weights_error)?,
+            Some(t) => {
+                return Err(weights_error(candle_core::Error::Msg(format!(
+                    "{name}: stored shape {:?}, the model's {:?}",
+                    t.shape(),
+                    var.shape()
+                ))));
+            }
+            None => fresh.push(name.clone()),
+        }
+    }
+    if fresh.len() == data.len() {
+        return Err(weights_error(candle_core::Error::Msg("none of the model's variables is stored here".into())));
+    }
+    fresh.sort();
+    Ok(fresh)
+}
+
 /// Loads the newest `epoch_N.safetensors` (N up to `opts.epochs`) into `varmap`; returns
 /// N, or 0 when there is none.
 ///
@@ -241,8 +274,8 @@ where
     std::fs::create_dir_all(&opts.run_dir).map_err(NnError::io(&opts.run_dir))?;
     let start = resume(varmap, opts)?;
     if let (0, Some(file)) = (start, &opts.init) {
-        varmap.load(file).map_err(|source| NnError::Weights { file: file.clone(), source })?;
-        eprintln!("starting from {}", file.display());
+        let fresh = load_matching(varmap, file)?;
+        eprintln!("starting from {} ({} new variables: {})", file.display(), fresh.len(), fresh.join(", "));
     }
     let params = ParamsAdamW { lr: opts.learning_rate, weight_decay: opts.weight_decay, ..Default::default() };
     let mut opt = AdamW::new(varmap.all_vars(), params)?;

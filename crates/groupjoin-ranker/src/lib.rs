@@ -17,6 +17,8 @@
 //!   among the people around it, in bounded time and memory;
 //! - [`model`]: the network ([`Config`], [`GeoEncoder`]) and the dynamic-margin ranking
 //!   loss;
+//! - [`readout`]: the shared-scene readout ([`model::Readout::Shared`]): self-attention
+//!   once per scene, a cheap membership-conditioned readout per hypothesis;
 //! - [`Ranker`]: the shipped weights loaded once, [`Ranker::rank`] per query;
 //! - [`train`]: the training loop (AdamW, checkpoints that resume, a per-epoch log);
 //! - [`viewpoint`]: the robot pose the ranker sees, turned to the scene's middle unless
@@ -50,6 +52,7 @@ pub mod evidence;
 pub mod features;
 pub mod local;
 pub mod model;
+pub mod readout;
 pub mod train;
 pub mod viewpoint;
 

@@ -1,12 +1,15 @@
-//! Ranking in crowds. The GeoEncoder attends person to person for every hypothesis
-//! (the paper's section "Hypothesis Ranking"), so a whole-scene pass costs candidates x
-//! people^2: 208 people took 10.6 s and 3.9 GB. A group is decided by the people around
-//! it, so beyond [`LOCAL_CONTEXT`] people each hypothesis of up to [`MAX_CROWD_GROUP`]
-//! members is ranked in its own local scene: its members and the people nearest to
-//! them, up to [`LOCAL_CONTEXT`] in all, with every landmark and the same robot. The
-//! scene pass runs once for the whole crowd (it never attends token to token, so the
-//! local scenes are cut from it, [`crate::model::Encoded::local`]); the hypothesis pass
-//! runs on [`CHUNK`] local scenes at a time, so time and memory grow linearly with the
+//! Ranking in crowds. The paper's GeoEncoder attends person to person for every
+//! hypothesis (the paper's section "Hypothesis Ranking"), so a whole-scene pass costs
+//! candidates x people^2: 208 people took 10.6 s and 3.9 GB. A group is decided by the
+//! people around it, so beyond [`LOCAL_CONTEXT`] people each hypothesis of up to
+//! [`MAX_CROWD_GROUP`] members is ranked in its own local scene: its members and the
+//! people nearest to them, up to [`LOCAL_CONTEXT`] in all, with every landmark and the
+//! same robot. The scene pass runs once for the whole crowd and the local scenes are
+//! cut from it ([`crate::model::Encoded::local`]): with [`Readout::PerHypothesis`] it
+//! never attends token to token, so this equals encoding each local scene alone; with
+//! [`Readout::Shared`] its self-attention lets each token see its [`LOCAL_CONTEXT`]
+//! nearest people of the whole crowd. The hypothesis pass runs on [`CHUNK`] (or
+//! [`SHARED_CHUNK`]) local scenes at a time, so time and memory grow linearly with the
 //! candidates. Scenes up to [`LOCAL_CONTEXT`] people are ranked whole, exactly as before.
 
 use candle_core::{DType, Tensor};
@@ -14,15 +17,20 @@ use groupjoin_geometry::{Person, PersonId};
 use groupjoin_social::Topology;
 
 use crate::features::{self, SceneFeatures, SceneInput, TextFeatures};
-use crate::model::{GeoEncoder, HYPOTHESIS_FEATURES};
+use crate::model::{GeoEncoder, HYPOTHESIS_FEATURES, Readout};
 use crate::{RankerError, Ranking, Result};
 
 /// The most people a hypothesis is ranked among (members first); a scene this size or
 /// smaller is ranked whole. Training scenes hold 4 to about 40 people.
 pub const LOCAL_CONTEXT: usize = 32;
 
-/// Hypotheses scored per forward pass in a crowd (16 and 64 were slower on 2 cores).
+/// Hypotheses scored per forward pass in a crowd by a [`Readout::PerHypothesis`] model
+/// (16 and 64 were slower on 2 cores).
 pub const CHUNK: usize = 32;
+
+/// Hypotheses scored per forward pass in a crowd by a [`Readout::Shared`] model, whose
+/// readout is cheap enough that fewer, bigger passes save candle's per-op overhead.
+pub const SHARED_CHUNK: usize = 256;
 
 /// The largest candidate ranked in a crowd: bigger ones (halves of the crowd, most of
 /// them) would each be a scene of their own size, and are given [`UNRANKED`].
@@ -81,7 +89,11 @@ pub fn rank_local(
     let persons = batch.people.dim(1)?;
     let landmarks = batch.landmarks.dim(1)?;
     let encoded = model.encode(&batch)?;
-    for indices in ranked.chunks(CHUNK) {
+    let chunk = match cfg.readout {
+        Readout::PerHypothesis => CHUNK,
+        Readout::Shared => SHARED_CHUNK,
+    };
+    for indices in ranked.chunks(chunk) {
         let mut feats: Vec<SceneFeatures> = Vec::with_capacity(indices.len());
         let (mut members, mut sets) = (Vec::with_capacity(indices.len()), Vec::with_capacity(indices.len()));
         for &i in indices {
@@ -124,7 +136,14 @@ mod tests {
     fn a_scene_within_the_context_ranks_locally_as_it_does_whole() {
         // Every local scene then holds everyone: the gathered encoding must give the
         // whole-scene scores, padding and all.
-        let cfg = Config { dim: 16, heads: 2, layers: 2, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        for readout in [Readout::PerHypothesis, Readout::Shared] {
+            let cfg = Config { readout, dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
+            ranks_locally_as_whole(&cfg);
+        }
+    }
+
+    fn ranks_locally_as_whole(cfg: &Config) {
+        let cfg = cfg.clone();
         let varmap = VarMap::new();
         let device = candle_core::Device::Cpu;
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
@@ -150,6 +169,41 @@ mod tests {
             assert!((a - b).abs() < 1e-5, "{:?} vs {:?}", local.scores, whole.scores);
         }
         assert_eq!(local.best, whole.best);
+    }
+
+    #[test]
+    fn in_a_crowd_people_beyond_every_local_context_change_nothing() {
+        // The shared readout's scene pass lets each token attend to its nearest people
+        // only, so a far-off crowd changes neither the tokens nor the local scenes.
+        let cfg = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
+        assert_eq!(cfg.readout, Readout::Shared);
+        let varmap = VarMap::new();
+        let device = candle_core::Device::Cpu;
+        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
+        crate::train::reseed(&varmap, 5).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let near: Vec<Person> = (0..40)
+            .map(|i| {
+                let at = Point2::new(f64::from(i % 8) * 0.6, f64::from(i / 8) * 0.6);
+                Person::new(i, at, Some(rng.random_range(-3.0..3.0)))
+            })
+            .collect();
+        let mut all = near.clone();
+        all.extend((40..70).map(|i| Person::new(i, Point2::new(60.0 + f64::from(i), 30.0), Some(0.0))));
+        let text = TextFeatures {
+            tokens: (0..4 * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            len: 4,
+            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+        };
+        let hypotheses = vec![vec![0, 1, 2], vec![8, 9, 16, 17], vec![39]];
+        let rank = |people: &[Person]| {
+            let scene = SceneInput { robot: Pose2::new(1.0, -2.0, 0.4), people, landmarks: &[] };
+            rank_local(&model, &scene, &text, &hypotheses, None).unwrap().scores
+        };
+        let (alone, crowded) = (rank(&near), rank(&all));
+        for (a, b) in alone.iter().zip(&crowded) {
+            assert!((a - b).abs() < 1e-5, "{alone:?} vs {crowded:?}");
+        }
     }
 
     #[test]

@@ -6,10 +6,16 @@
 //! - **person-language cross-attention** of every token over the instruction's token
 //!   states. It does not depend on the hypothesis, so [`GeoEncoder::encode`] runs it once
 //!   per scene and instruction;
-//! - per hypothesis ([`GeoEncoder::score`]): an additive membership embedding (member,
-//!   non-member, landmark), two layers of **person-person self-attention**, masked mean
-//!   pools of members and of everyone, and a group token that attends to the instruction
-//!   once more;
+//! - per hypothesis ([`GeoEncoder::score`]), one of two readouts ([`Readout`]):
+//!   - [`Readout::PerHypothesis`], the paper's: an additive membership embedding
+//!     (member, non-member, landmark), two layers of **person-person self-attention**,
+//!     masked mean pools of members and of everyone. It costs hypotheses x people^2;
+//!   - [`Readout::Shared`]: the two self-attention layers run once per scene in
+//!     [`GeoEncoder::encode`] (each token attending to its nearest people in a crowd),
+//!     and each hypothesis is read from the shared tokens by attention queries whose
+//!     keys carry the membership ([`crate::readout`]). It costs hypotheses x people;
+//!
+//!   then a group token attends to the instruction once more;
 //! - a few per-hypothesis summaries that mean pools cannot see (size, spread, the gap
 //!   to the nearest non-member, the largest gap inside, place relative to the robot)
 //!   join the pools;
@@ -37,6 +43,8 @@ use groupjoin_nn::layers::{LayerNorm, film, masked_mean};
 use groupjoin_social::Topology;
 use serde::{Deserialize, Serialize};
 
+use crate::readout::{ReadoutInput, SharedReadout};
+
 /// Features of a person token.
 pub const PERSON_FEATURES: usize = 8;
 /// Geometric features of a landmark token.
@@ -53,6 +61,25 @@ pub const LANDMARK: u32 = 2;
 pub const PADDING: u32 = 3;
 /// Number of membership codes: the rows of the membership embedding.
 pub const MEMBERSHIP_CODES: usize = 4;
+
+/// How each hypothesis is read from the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Readout {
+    /// The paper's: the membership is embedded into every token, then `layers` of
+    /// person-person self-attention run per hypothesis. Costs hypotheses x people^2. The
+    /// value of files without the field, so that older weights load as they were trained.
+    PerHypothesis,
+    /// `layers` of self-attention once per scene, each token attending to its
+    /// [`crate::local::LOCAL_CONTEXT`] nearest people and every landmark, then a
+    /// membership-conditioned attention readout per hypothesis
+    /// ([`crate::readout`]). Costs hypotheses x people.
+    Shared,
+}
+
+fn legacy_readout() -> Readout {
+    Readout::PerHypothesis
+}
 
 /// The network's configuration (`weights/ranker/config.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,6 +102,13 @@ pub struct Config {
     /// Metres per unit of the position features (default: `4.0`).
     #[serde(default = "default_scale")]
     pub scale: f64,
+    /// How hypotheses are read (default: [`Readout::Shared`]; files without the field:
+    /// [`Readout::PerHypothesis`]).
+    #[serde(default = "legacy_readout")]
+    pub readout: Readout,
+    /// Attention queries of the shared readout (default: `2`).
+    #[serde(default = "default_queries")]
+    pub readout_queries: usize,
 }
 
 fn default_dim() -> usize {
@@ -95,6 +129,9 @@ fn default_text_dim() -> usize {
 fn default_scale() -> f64 {
     4.0
 }
+fn default_queries() -> usize {
+    2
+}
 
 impl Default for Config {
     fn default() -> Self {
@@ -105,6 +142,8 @@ impl Default for Config {
             embed_dim: default_embed(),
             text_dim: default_text_dim(),
             scale: default_scale(),
+            readout: Readout::Shared,
+            readout_queries: default_queries(),
         }
     }
 }
@@ -141,6 +180,8 @@ pub struct Encoded {
     tokens: Tensor,
     distances: Tensor,
     token_mask: Tensor,
+    positions: Tensor,
+    facing: Tensor,
     text: Tensor,
     text_mask: Tensor,
     text_vec: Tensor,
@@ -150,14 +191,15 @@ pub struct Encoded {
 impl Encoded {
     /// Local scenes cut from a one-scene encoding: scene `r` holds the person tokens
     /// `people[r]` (indices into the scene's first `persons` token slots, in order) and
-    /// every landmark slot. The scene pass attends to the instruction only, never token
-    /// to token, so this equals encoding each local scene on its own, at the cost of one
-    /// gather.
+    /// every landmark slot. With [`Readout::PerHypothesis`] the scene pass attends to the
+    /// instruction only, never token to token, so this equals encoding each local scene
+    /// on its own, at the cost of one gather. With [`Readout::Shared`] the tokens keep
+    /// what they saw of their neighbours in the whole scene.
     ///
     /// # Errors
     /// Candle's, for an encoding of more than one scene or an index out of range.
     pub fn local(&self, people: &[Vec<usize>], persons: usize) -> Result<Encoded> {
-        let (_, n_tok, d) = self.tokens.dims3()?;
+        let (_, n_tok, _) = self.tokens.dims3()?;
         let (n, p) = (people.len(), people.iter().map(Vec::len).max().unwrap_or(0));
         let k = p + n_tok.saturating_sub(persons);
         let full_mask: Vec<f32> = self.token_mask.squeeze(0)?.to_vec1()?;
@@ -184,8 +226,14 @@ impl Encoded {
         let device = self.tokens.device();
         let index = Tensor::from_vec(index, n * k, device)?;
         let first = Tensor::zeros(n, DType::U32, device)?;
+        let gather = |t: &Tensor| -> Result<Tensor> {
+            let w = t.dim(2)?;
+            t.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, w))
+        };
         Ok(Encoded {
-            tokens: self.tokens.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, d))?,
+            tokens: gather(&self.tokens)?,
+            positions: gather(&self.positions)?,
+            facing: gather(&self.facing)?,
             distances: Tensor::from_vec(distances, (n, k, k), device)?,
             token_mask: Tensor::from_vec(mask, (n, k), device)?,
             text: self.text.index_select(&first, 0)?,
@@ -265,13 +313,15 @@ impl Block {
         })
     }
 
-    /// Self-attention when `ctx` is `None`; `distances (B, N, N)` for spatial blocks.
+    /// Self-attention when `ctx` is `None`; `distances (B, N, N)` for spatial blocks;
+    /// `extra` an additive logit bias broadcast to `(B, heads, N, M)`.
     fn forward(
         &self,
         x: &Tensor,
         ctx: Option<&Tensor>,
         key_mask: &Tensor,
         distances: Option<&Tensor>,
+        extra: Option<&Tensor>,
     ) -> Result<Tensor> {
         let h = self.norm1.forward(x)?;
         let bias = match (&self.distance, distances) {
@@ -283,10 +333,23 @@ impl Block {
             }
             _ => None,
         };
+        let bias = match (bias, extra) {
+            (Some(a), Some(e)) => Some(a.broadcast_add(e)?),
+            (a, e) => a.or_else(|| e.cloned()),
+        };
         let x = (x + self.attention.forward(&h, ctx.unwrap_or(&h), key_mask, bias.as_ref())?)?;
         let h = self.down.forward(&self.up.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?;
         x + h
     }
+}
+
+/// The per-hypothesis part of the network.
+#[derive(Debug)]
+enum Head {
+    /// [`Readout::PerHypothesis`]: the membership embedding and the self-attention layers.
+    PerHypothesis { membership: Embedding, layers: Vec<Block> },
+    /// [`Readout::Shared`]: the scene's self-attention layers and the readout.
+    Shared { layers: Vec<Block>, readout: Box<SharedReadout> },
 }
 
 /// The GeoEncoder ranker.
@@ -299,8 +362,7 @@ pub struct GeoEncoder {
     label_in: Linear,
     text_in: Linear,
     cross: Block,
-    membership: Embedding,
-    layers: Vec<Block>,
+    head: Head,
     group_text: Block,
     film_hidden: Linear,
     film: Linear,
@@ -325,10 +387,7 @@ impl GeoEncoder {
             label_in: linear(t, d, vb.pp("landmarks.label"))?,
             text_in: linear(t, d, vb.pp("text.tokens"))?,
             cross: Block::new(d, cfg.heads, false, vb.pp("cross"))?,
-            membership: embedding(MEMBERSHIP_CODES, d, vb.pp("membership"))?,
-            layers: (0..cfg.layers)
-                .map(|i| Block::new(d, cfg.heads, true, vb.pp(format!("self.{i}"))))
-                .collect::<Result<_>>()?,
+            head: Self::head(cfg, vb.clone())?,
             group_text: Block::new(d, cfg.heads, false, vb.pp("group_text"))?,
             film_hidden: linear(3 * d + HYPOTHESIS_FEATURES, 2 * d, vb.pp("film.hidden"))?,
             film: linear(2 * d, 2 * e, vb.pp("film.out"))?,
@@ -338,6 +397,21 @@ impl GeoEncoder {
             topology_hidden: linear(2 * e + d, d, vb.pp("topology.hidden"))?,
             topology_out: linear(d, Topology::COUNT, vb.pp("topology.out"))?,
             cfg: cfg.clone(),
+        })
+    }
+
+    fn head(cfg: &Config, vb: VarBuilder) -> Result<Head> {
+        let layers = (0..cfg.layers)
+            .map(|i| Block::new(cfg.dim, cfg.heads, true, vb.pp(format!("self.{i}"))))
+            .collect::<Result<_>>()?;
+        Ok(match cfg.readout {
+            Readout::PerHypothesis => {
+                Head::PerHypothesis { membership: embedding(MEMBERSHIP_CODES, cfg.dim, vb.pp("membership"))?, layers }
+            }
+            Readout::Shared => Head::Shared {
+                layers,
+                readout: Box::new(SharedReadout::new(cfg.dim, cfg.heads, cfg.readout_queries, vb.pp("readout"))?),
+            },
         })
     }
 
@@ -359,7 +433,16 @@ impl GeoEncoder {
         let tokens = Tensor::cat(&[&people, &landmarks], 1)?;
         let token_mask = Tensor::cat(&[&x.person_mask, &x.landmark_mask], 1)?;
         let text = self.text_in.forward(&x.text_tokens)?;
-        let tokens = self.cross.forward(&tokens, Some(&text), &x.text_mask, None)?;
+        let mut tokens = self.cross.forward(&tokens, Some(&text), &x.text_mask, None, None)?;
+        if let Head::Shared { layers, .. } = &self.head {
+            let near = neighbour_bias(&x.distances, &x.person_mask, crate::local::LOCAL_CONTEXT)?;
+            for layer in layers {
+                tokens = layer.forward(&tokens, None, &token_mask, Some(&x.distances), near.as_ref())?;
+            }
+        }
+        let positions = Tensor::cat(&[&x.people.narrow(2, 0, 2)?, &x.landmarks.narrow(2, 0, 2)?], 1)?.contiguous()?;
+        let no_facing = Tensor::zeros((b, x.landmarks.dim(1)?, 3), DType::F32, x.people.device())?;
+        let facing = Tensor::cat(&[&x.people.narrow(2, 2, 3)?, &no_facing], 1)?.contiguous()?;
         let text_vec = normalize(&self.text_out.forward(&x.text_embedding)?)?;
         let image = match &x.image {
             Some(image) => image.clone(),
@@ -369,6 +452,8 @@ impl GeoEncoder {
             tokens,
             distances: x.distances.clone(),
             token_mask,
+            positions,
+            facing,
             text,
             text_mask: x.text_mask.clone(),
             text_vec,
@@ -382,17 +467,32 @@ impl GeoEncoder {
     /// and the topology logits `(R, 3)`.
     pub fn score(&self, enc: &Encoded, rows: &Tensor, membership: &Tensor, stats: &Tensor) -> Result<(Tensor, Tensor)> {
         let r = rows.dim(0)?;
-        let mask = enc.token_mask.index_select(rows, 0)?;
-        let distances = enc.distances.index_select(rows, 0)?;
-        let mut h = enc.tokens.index_select(rows, 0)?.broadcast_add(&self.membership.forward(membership)?)?;
-        for layer in &self.layers {
-            h = layer.forward(&h, None, &mask, Some(&distances))?;
-        }
-        let member = membership.eq(MEMBER)?.to_dtype(DType::F32)?;
-        let (members, everyone) = (masked_mean(&h, &member)?, masked_mean(&h, &mask)?);
+        let (members, everyone) = match &self.head {
+            Head::PerHypothesis { membership: embed, layers } => {
+                let mask = enc.token_mask.index_select(rows, 0)?;
+                let distances = enc.distances.index_select(rows, 0)?;
+                let mut h = enc.tokens.index_select(rows, 0)?.broadcast_add(&embed.forward(membership)?)?;
+                for layer in layers {
+                    h = layer.forward(&h, None, &mask, Some(&distances), None)?;
+                }
+                let member = membership.eq(MEMBER)?.to_dtype(DType::F32)?;
+                (masked_mean(&h, &member)?, masked_mean(&h, &mask)?)
+            }
+            Head::Shared { readout, .. } => {
+                let input = ReadoutInput {
+                    tokens: &enc.tokens,
+                    token_mask: &enc.token_mask,
+                    positions: &enc.positions,
+                    facing: &enc.facing,
+                    distances: &enc.distances,
+                    scale: self.cfg.scale,
+                };
+                readout.forward(&input, rows, membership)?
+            }
+        };
         let text = enc.text.index_select(rows, 0)?;
         let text_mask = enc.text_mask.index_select(rows, 0)?;
-        let group = self.group_text.forward(&members.unsqueeze(1)?, Some(&text), &text_mask, None)?.squeeze(1)?;
+        let group = self.group_text.forward(&members.unsqueeze(1)?, Some(&text), &text_mask, None, None)?.squeeze(1)?;
         let params = self
             .film
             .forward(&self.film_hidden.forward(&Tensor::cat(&[&members, &everyone, &group, stats], 1)?)?.gelu_erf()?)?;
@@ -406,6 +506,35 @@ impl GeoEncoder {
         debug_assert_eq!(scores.dim(0)?, r);
         Ok((scores, topology))
     }
+}
+
+/// The additive attention bias `(B, 1, N, N)` that lets every token attend only to its
+/// `context` nearest people (itself among them) and to every landmark; `None` when no
+/// scene has more than `context` people, where it would mask nothing. The distances of
+/// padding are 0, so only the real people of `person_mask (B, P)` are ranked by distance;
+/// ties go to the earlier token, so that the neighbours do not depend on who else is far.
+fn neighbour_bias(distances: &Tensor, person_mask: &Tensor, context: usize) -> Result<Option<Tensor>> {
+    let persons = person_mask.dim(1)?;
+    if persons <= context {
+        return Ok(None);
+    }
+    let (b, n, _) = distances.dims3()?;
+    let all: Vec<f32> = distances.flatten_all()?.to_vec1()?;
+    let real: Vec<f32> = person_mask.flatten_all()?.to_vec1()?;
+    let mut bias = vec![0f32; b * n * n];
+    for (scene, (rows, d)) in bias.chunks_mut(n * n).zip(all.chunks(n * n)).enumerate() {
+        let mut order: Vec<usize> = (0..persons).filter(|&i| real[scene * persons + i] > 0.5).collect();
+        if order.len() <= context {
+            continue;
+        }
+        for (row, d) in rows.chunks_mut(n).zip(d.chunks(n)) {
+            order.select_nth_unstable_by(context, |&i, &j| d[i].total_cmp(&d[j]).then(i.cmp(&j)));
+            for &far in &order[context..] {
+                row[far] = -1e9;
+            }
+        }
+    }
+    Ok(Some(Tensor::from_vec(bias, (b, 1, n, n), distances.device())?))
 }
 
 fn normalize(x: &Tensor) -> Result<Tensor> {

@@ -201,6 +201,7 @@ where
 mod tests {
     use super::*;
     use crate::features::{LandmarkInput, SceneInput, scene_features};
+    use crate::model::Readout;
     use groupjoin_geometry::math::Point2;
     use groupjoin_geometry::{Person, Pose2};
     use rand::{RngExt, SeedableRng};
@@ -233,9 +234,19 @@ mod tests {
         }
     }
 
+    fn tiny(layers: usize, readout: Readout) -> Config {
+        Config { dim: 16, heads: 2, layers, embed_dim: 24, text_dim: 12, scale: 4.0, readout, readout_queries: 2 }
+    }
+
     #[test]
     fn every_variable_gets_a_gradient() {
-        let cfg = Config { dim: 16, heads: 2, layers: 2, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        for readout in [Readout::PerHypothesis, Readout::Shared] {
+            every_variable_gets_a_gradient_with(&tiny(2, readout));
+        }
+    }
+
+    fn every_variable_gets_a_gradient_with(cfg: &Config) {
+        let cfg = cfg.clone();
         let varmap = VarMap::new();
         let device = Device::Cpu;
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
@@ -257,7 +268,13 @@ mod tests {
 
     #[test]
     fn scores_do_not_depend_on_padding_or_batch_neighbours() {
-        let cfg = Config { dim: 16, heads: 2, layers: 1, embed_dim: 24, text_dim: 12, scale: 4.0 };
+        for readout in [Readout::PerHypothesis, Readout::Shared] {
+            scores_do_not_depend_on_padding_with(&tiny(1, readout));
+        }
+    }
+
+    fn scores_do_not_depend_on_padding_with(cfg: &Config) {
+        let cfg = cfg.clone();
         let varmap = VarMap::new();
         let device = Device::Cpu;
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
