@@ -1,5 +1,6 @@
 //! Ranking every candidate (spectral + single-linkage) of a 20-person scene in one batched pass, with the
-//! shipped (per-hypothesis) ranker and with the shared-readout candidate (`weights/ranker-shared`), and how the time grows with the number of
+//! shipped (shared-readout) ranker and with the previous, per-hypothesis one
+//! (`weights/ranker-per-hypothesis`), and how the time grows with the number of
 //! hypotheses (criterion). The instruction is encoded once
 //! outside the loop (it is shared with the goal decoder; `benches/text.rs` times it).
 //! Run with `RAYON_NUM_THREADS=2 cargo bench --bench ranker`.
@@ -28,15 +29,16 @@ fn bench(c: &mut Criterion) {
     let instruction = text.encode(&instruction).unwrap();
     let scene = SceneInput { robot: obs.robot, people: &people, landmarks: &landmarks };
     let cands = spectral_and_linkage(&HypothesisParams::new().check().unwrap(), &people).unwrap();
-    // The shared-readout candidate, for a same-run ratio.
-    let shared = Ranker::from_dir(dir.join("ranker-shared")).unwrap();
+    // The previous ranker, for a same-run ratio.
+    let previous = Ranker::from_dir(dir.join("ranker-per-hypothesis")).unwrap();
     let mut group = c.benchmark_group("ranker");
     group.bench_function(format!("rank all {} candidates, 20 people", cands.len()), |b| {
         b.iter(|| ranker.rank(black_box(&scene), &instruction, &cands).unwrap())
     });
-    group.bench_function(format!("rank all {} candidates, 20 people, shared readout", cands.len()), |b| {
-        b.iter(|| shared.rank(black_box(&scene), &instruction, &cands).unwrap())
-    });
+    group.bench_function(
+        format!("rank all {} candidates, 20 people, previous per-hypothesis ranker", cands.len()),
+        |b| b.iter(|| previous.rank(black_box(&scene), &instruction, &cands).unwrap()),
+    );
     // Growth: random subsets of everyone as extra hypotheses.
     let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

@@ -1,64 +1,66 @@
-//! The shipped ranker (`weights/ranker/`) loads and reproduces the figures its
+//! The shipped ranker (`weights/ranker/`) and the previous one
+//! (`weights/ranker-per-hypothesis/`) load and reproduce the figures their
 //! `PROVENANCE.md` records on a fixed set: the first 200 held-out grounding scenes
 //! (seed 13), grounded end to end through `Pipeline::join_goal` (its candidates, the
 //! viewpoint, the count prior and the calibration's "no group fits", which answers
 //! with an empty group), and the recorded calibration loads.
 
+use groupjoin::ranker::model::Readout;
 use groupjoin::scene::LoadedScene;
 use groupjoin::{Observation, Pipeline};
 use groupjoin_eval::grounding::GroundingTally;
 use groupjoin_sim::{SimParams, detailed_at};
 
+/// Figures a ranker's `PROVENANCE.md` records on the fixed set, and its calibration's
+/// thresholds (`calibration.json`).
+struct Recorded {
+    f1: f64,
+    topology: f64,
+    /// Of the 200, how many the calibration calls "no group fits" (all have their group).
+    no_fit: usize,
+    /// The best-score threshold.
+    no_fit_below: f64,
+    /// The evidence model's threshold on the probability of absence.
+    absent_threshold: f64,
+}
+
 /// Recorded in `weights/ranker/PROVENANCE.md`.
-const F1: f64 = 0.9670;
-const TOPOLOGY: f64 = 0.9900;
-/// Of the 200, how many the calibration calls "no group fits" (all have their group).
-const NO_FIT: usize = 1;
-/// The calibration's best-score threshold, and its evidence model's threshold on the
-/// probability of absence (`calibration.json`).
-const NO_FIT_BELOW: f64 = -0.4727;
-const ABSENT_THRESHOLD: f64 = 0.9382;
+const SHIPPED: Recorded =
+    Recorded { f1: 0.9815, topology: 0.9950, no_fit: 0, no_fit_below: -0.5612, absent_threshold: 0.9125 };
 
 #[test]
 fn shipped_ranker_reproduces_its_recorded_figures() {
-    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
-    let ranker = groupjoin::ranker::Ranker::from_dir(groupjoin::default_weights_dir().join("ranker")).unwrap();
-    let confidence = ranker.confidence();
-    assert!(confidence.fitted && (confidence.no_fit_below - NO_FIT_BELOW).abs() < 1e-4, "{confidence:?}");
-    let absent = confidence.absent.as_ref().expect("the shipped calibration has its evidence model");
-    assert!((absent.threshold - ABSENT_THRESHOLD).abs() < 1e-4, "{absent:?}");
-    let (f1, topology, no_fit) = fixed_set(&pipeline);
-    eprintln!("F1 {f1:.4}, topology {topology:.4}, no group fits {no_fit}");
-    assert_eq!(no_fit, NO_FIT);
-    assert!((f1 - F1).abs() < 0.005, "F1 {f1:.4}, recorded {F1}");
-    assert!((topology - TOPOLOGY).abs() < 0.005, "topology {topology:.4}, recorded {TOPOLOGY}");
+    reproduces("ranker", Readout::Shared, &SHIPPED);
 }
 
-/// The shared-readout candidate (`weights/ranker-shared/`, not shipped: see its
-/// `PROVENANCE.md`): recorded there on the same fixed set.
-const SHARED_F1: f64 = 0.9815;
-const SHARED_TOPOLOGY: f64 = 0.9950;
-const SHARED_NO_FIT: usize = 0;
-const SHARED_NO_FIT_BELOW: f64 = -0.5458;
-const SHARED_ABSENT_THRESHOLD: f64 = 0.8960;
+/// Recorded in `weights/ranker-per-hypothesis/PROVENANCE.md`: the ranker shipped before
+/// the shared readout, kept as the baseline the benches and notes compare with.
+const PER_HYPOTHESIS: Recorded =
+    Recorded { f1: 0.9670, topology: 0.9900, no_fit: 1, no_fit_below: -0.4727, absent_threshold: 0.9382 };
 
 #[test]
-fn the_shared_readout_candidate_reproduces_its_recorded_figures() {
+fn the_previous_per_hypothesis_ranker_reproduces_its_recorded_figures() {
+    reproduces("ranker-per-hypothesis", Readout::PerHypothesis, &PER_HYPOTHESIS);
+}
+
+/// Loads `weights/<name>/` into a pipeline with the shipped text encoder and goal
+/// decoder, and checks its readout, its calibration and its figures on the fixed set.
+fn reproduces(name: &str, readout: Readout, recorded: &Recorded) {
     let dir = groupjoin::default_weights_dir();
-    let ranker = groupjoin::ranker::Ranker::from_dir(dir.join("ranker-shared")).unwrap();
-    assert_eq!(ranker.model().config().readout, groupjoin::ranker::model::Readout::Shared);
+    let ranker = groupjoin::ranker::Ranker::from_dir(dir.join(name)).unwrap();
+    assert_eq!(ranker.model().config().readout, readout);
     let confidence = ranker.confidence();
-    assert!((confidence.no_fit_below - SHARED_NO_FIT_BELOW).abs() < 1e-4, "{confidence:?}");
-    let absent = confidence.absent.as_ref().expect("the candidate's calibration has its evidence model");
-    assert!((absent.threshold - SHARED_ABSENT_THRESHOLD).abs() < 1e-4, "{absent:?}");
+    assert!(confidence.fitted && (confidence.no_fit_below - recorded.no_fit_below).abs() < 1e-4, "{confidence:?}");
+    let absent = confidence.absent.as_ref().expect("the calibration has its evidence model");
+    assert!((absent.threshold - recorded.absent_threshold).abs() < 1e-4, "{absent:?}");
     let text = groupjoin::text::TextEncoder::from_dir(dir.join("text-encoder")).unwrap();
     let goal = groupjoin::goal::GoalModel::from_dir(dir.join("goal")).unwrap();
     let pipeline = Pipeline::from_parts(text, ranker, goal);
     let (f1, topology, no_fit) = fixed_set(&pipeline);
-    eprintln!("F1 {f1:.4}, topology {topology:.4}, no group fits {no_fit}");
-    assert_eq!(no_fit, SHARED_NO_FIT);
-    assert!((f1 - SHARED_F1).abs() < 0.005, "F1 {f1:.4}, recorded {SHARED_F1}");
-    assert!((topology - SHARED_TOPOLOGY).abs() < 0.005, "topology {topology:.4}, recorded {SHARED_TOPOLOGY}");
+    eprintln!("{name}: F1 {f1:.4}, topology {topology:.4}, no group fits {no_fit}");
+    assert_eq!(no_fit, recorded.no_fit);
+    assert!((f1 - recorded.f1).abs() < 0.005, "F1 {f1:.4}, recorded {}", recorded.f1);
+    assert!((topology - recorded.topology).abs() < 0.005, "topology {topology:.4}, recorded {}", recorded.topology);
 }
 
 /// F1, topology accuracy and "no group fits" answers of `pipeline` on the fixed set.

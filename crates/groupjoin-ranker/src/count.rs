@@ -6,8 +6,9 @@
 //! adds to the GeoEncoder's scores (the paper's section "Hypothesis Ranking" has no count
 //! term; it is our addition).
 
-/// Score taken off per member a hypothesis has too many or too few (scores live in
-/// `[-1, 1]`; a neighbour of the true group typically scores 0.1 to 0.5 lower).
+/// Score taken off per member a hypothesis has too many or too few, by default (scores
+/// live in `[-1, 1]`; a neighbour of the true group typically scores 0.1 to 0.5 lower).
+/// A model's own value is its config's `count_penalty`.
 pub const COUNT_PENALTY: f32 = 0.35;
 
 const NUMBERS: [(&str, usize); 20] = [
@@ -145,10 +146,11 @@ pub fn stated_count(instruction: &str) -> Option<usize> {
 }
 
 /// The per-hypothesis offsets for the sizes `sizes`: zero when the instruction states no
-/// count, else minus [`COUNT_PENALTY`] per member off the stated count.
-pub fn count_prior(instruction: &str, sizes: impl IntoIterator<Item = usize>) -> Option<Vec<f32>> {
+/// count, else minus `penalty` (a model's `count_penalty`, [`COUNT_PENALTY`] by default)
+/// per member off the stated count.
+pub fn count_prior(instruction: &str, sizes: impl IntoIterator<Item = usize>, penalty: f32) -> Option<Vec<f32>> {
     let n = stated_count(instruction)?;
-    Some(sizes.into_iter().map(|s| -COUNT_PENALTY * s.abs_diff(n) as f32).collect())
+    Some(sizes.into_iter().map(|s| -penalty * s.abs_diff(n) as f32).collect())
 }
 
 #[cfg(test)]
@@ -194,8 +196,8 @@ mod tests {
 
     #[test]
     fn the_prior_charges_per_member_off_the_count() {
-        assert_eq!(count_prior("Join the queue.", [2, 3]), None);
-        let p = count_prior("Join the three people waiting.", [2, 3, 5]).unwrap();
+        assert_eq!(count_prior("Join the queue.", [2, 3], COUNT_PENALTY), None);
+        let p = count_prior("Join the three people waiting.", [2, 3, 5], COUNT_PENALTY).unwrap();
         assert_eq!(p, vec![-COUNT_PENALTY, 0.0, -2.0 * COUNT_PENALTY]);
     }
 }

@@ -367,9 +367,59 @@ pub fn rank_instruction_with(
     instruction: &str,
     text: &TextFeatures,
 ) -> Result<Ranking> {
-    let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len));
-    if scene.people.len() > local::LOCAL_CONTEXT {
-        return local::rank_local(model, scene, text, hypotheses, prior.as_deref());
+    let cfg = model.config();
+    let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len), cfg.count_penalty);
+    let mut ranking = if scene.people.len() > local::LOCAL_CONTEXT {
+        local::rank_local(model, scene, text, hypotheses, prior.as_deref())?
+    } else {
+        rank_features_with_prior(model, features, text, members, prior.as_deref())?
+    };
+    ranking.topology = topology_with_word(&ranking.topology_probs, instruction, cfg.topology_word_prior);
+    Ok(ranking)
+}
+
+/// The topology picked from the network's probabilities `probs` when the one
+/// `instruction` names by a word ([`evidence::named_topology`]) is taken to be `prior`
+/// times likelier: the network's own pick when no word names one, or when it is sure
+/// enough of another.
+pub fn topology_with_word(probs: &[f32; Topology::COUNT], instruction: &str, prior: f32) -> Topology {
+    let named = evidence::named_topology(instruction);
+    let weighted = |k: usize| probs[k] * if Some(Topology::ALL[k]) == named { prior } else { 1.0 };
+    let best = (0..Topology::COUNT).max_by(|&a, &b| weighted(a).total_cmp(&weighted(b))).unwrap_or(0);
+    Topology::ALL[best]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_topology_word_tips_the_pick_only_as_far_as_its_prior() {
+        // The network leans to a conversation; the instruction asks for a queue.
+        let probs = [0.3, 0.6, 0.1];
+        let ask = "Join the queue at the kiosk.";
+        assert_eq!(topology_with_word(&probs, ask, 1.0), Topology::Conversation);
+        assert_eq!(topology_with_word(&probs, ask, 3.0), Topology::Queue);
+        // Sure enough of a conversation, the network keeps it.
+        assert_eq!(topology_with_word(&[0.05, 0.9, 0.05], ask, 3.0), Topology::Conversation);
+        // No word, or two topologies named: the network's pick.
+        assert_eq!(topology_with_word(&probs, "Join the group by the kiosk.", 3.0), Topology::Conversation);
+        assert_eq!(topology_with_word(&probs, "Join the queue of people chatting.", 3.0), Topology::Conversation);
     }
-    rank_features_with_prior(model, features, text, members, prior.as_deref())
+
+    #[test]
+    fn scoring_constants_out_of_range_are_refused_by_name() {
+        let varmap = candle_nn::VarMap::new();
+        let vb = candle_nn::VarBuilder::from_varmap(&varmap, DType::F32, &groupjoin_nn::device());
+        let tiny = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
+        for (cfg, field) in [
+            (Config { count_penalty: -0.1, ..tiny.clone() }, "count_penalty"),
+            (Config { topology_word_prior: 0.0, ..tiny.clone() }, "topology_word_prior"),
+            (Config { topology_word_prior: f32::INFINITY, ..tiny.clone() }, "topology_word_prior"),
+        ] {
+            let err = GeoEncoder::new(&cfg, vb.clone()).unwrap_err().to_string();
+            assert!(err.contains(field), "{err}");
+        }
+        assert!(GeoEncoder::new(&tiny, vb).is_ok());
+    }
 }

@@ -109,6 +109,20 @@ pub struct Config {
     /// Attention queries of the shared readout (default: `2`).
     #[serde(default = "default_queries")]
     pub readout_queries: usize,
+    /// Score taken off per member a hypothesis has too many or too few when the
+    /// instruction states a count ([`crate::count::count_prior`]; default:
+    /// [`crate::count::COUNT_PENALTY`]). It is not learned: it is fitted after training on
+    /// the selection seed, because a model with sharper scores needs a stronger prior.
+    #[serde(default = "default_count_penalty")]
+    pub count_penalty: f32,
+    /// How many times likelier the topology an instruction names by a word
+    /// ([`crate::evidence::named_topology`]: "queue", "chatting", "audience") is taken to
+    /// be when the best candidate's topology is picked ([`crate::Ranking::topology`];
+    /// `topology_probs` stay the network's). `1` (the default, and files without the
+    /// field) leaves the network's choice alone. Like `count_penalty`, fitted after
+    /// training on the selection seed.
+    #[serde(default = "default_topology_word_prior")]
+    pub topology_word_prior: f32,
 }
 
 fn default_dim() -> usize {
@@ -132,6 +146,12 @@ fn default_scale() -> f64 {
 fn default_queries() -> usize {
     2
 }
+fn default_count_penalty() -> f32 {
+    crate::count::COUNT_PENALTY
+}
+fn default_topology_word_prior() -> f32 {
+    1.0
+}
 
 impl Default for Config {
     fn default() -> Self {
@@ -144,6 +164,8 @@ impl Default for Config {
             scale: default_scale(),
             readout: Readout::Shared,
             readout_queries: default_queries(),
+            count_penalty: default_count_penalty(),
+            topology_word_prior: default_topology_word_prior(),
         }
     }
 }
@@ -379,6 +401,12 @@ impl GeoEncoder {
         let (d, e, t) = (cfg.dim, cfg.embed_dim, cfg.text_dim);
         if d == 0 || cfg.heads == 0 || !d.is_multiple_of(cfg.heads) {
             candle_core::bail!("config.dim ({d}) must be a positive multiple of config.heads ({})", cfg.heads);
+        }
+        if !(cfg.count_penalty.is_finite() && cfg.count_penalty >= 0.0) {
+            candle_core::bail!("config.count_penalty ({}) must be finite and not negative", cfg.count_penalty);
+        }
+        if !(cfg.topology_word_prior.is_finite() && cfg.topology_word_prior > 0.0) {
+            candle_core::bail!("config.topology_word_prior ({}) must be finite and positive", cfg.topology_word_prior);
         }
         Ok(Self {
             person_in: linear(PERSON_FEATURES, d, vb.pp("people.input"))?,

@@ -235,7 +235,17 @@ mod tests {
     }
 
     fn tiny(layers: usize, readout: Readout) -> Config {
-        Config { dim: 16, heads: 2, layers, embed_dim: 24, text_dim: 12, scale: 4.0, readout, readout_queries: 2 }
+        Config {
+            dim: 16,
+            heads: 2,
+            layers,
+            embed_dim: 24,
+            text_dim: 12,
+            scale: 4.0,
+            readout,
+            readout_queries: 2,
+            ..Config::default()
+        }
     }
 
     #[test]
