@@ -166,7 +166,9 @@ pub struct Ranking {
     pub scores: Vec<f32>,
     /// Index of the best hypothesis.
     pub best: usize,
-    /// The best hypothesis's topology.
+    /// The best hypothesis's topology: the likeliest of `topology_probs` or, ranked with
+    /// the instruction's words ([`Ranker::rank_instruction`]), of `topology_probs` with
+    /// the topology the instruction names by a word as a prior ([`topology_with_word`]).
     pub topology: Topology,
     /// Probabilities of queue, conversation, audience for the best hypothesis.
     pub topology_probs: [f32; Topology::COUNT],
@@ -266,10 +268,12 @@ impl Ranker {
 
     /// As [`Ranker::rank`], reading the instruction's own words too: the robot is turned
     /// to the scene's middle unless the instruction is relative to it
-    /// ([`ranking_viewpoint`]), and a count it states is a prior on the hypotheses' sizes
-    /// ([`count::count_prior`]). A crowd beyond [`local::LOCAL_CONTEXT`] people is ranked
-    /// hypothesis by hypothesis among the people around each ([`local::rank_local`]).
-    /// This is what the facade's `join_goal` ranks with.
+    /// ([`ranking_viewpoint`]), a count it states is a prior on the hypotheses' sizes
+    /// ([`count::count_prior`]), and a topology it names by a word is a prior on the
+    /// best one's topology ([`topology_with_word`]). A crowd beyond
+    /// [`local::LOCAL_CONTEXT`] people is ranked hypothesis by hypothesis among the people
+    /// around each ([`local::rank_local`]). This is what the facade's `join_goal` ranks
+    /// with.
     ///
     /// # Errors
     /// As [`Ranker::rank`].
@@ -352,8 +356,9 @@ pub fn rank_features_with_prior(
 
 /// How [`Ranker::rank_instruction`] ranks a scene whose features (robot already at the
 /// [`ranking_viewpoint`]) and candidates' token indices are built: the count the
-/// instruction states as a prior, and a crowd beyond [`local::LOCAL_CONTEXT`] people
-/// ranked candidate by candidate in local scenes. `scene` is what `features` were built
+/// instruction states and the topology it names as priors (their strengths are the
+/// model config's `count_penalty` and `topology_word_prior`), and a crowd beyond
+/// [`local::LOCAL_CONTEXT`] people ranked candidate by candidate in local scenes. `scene` is what `features` were built
 /// from; `hypotheses` are the candidates as ids, `members` as token indices.
 ///
 /// # Errors
