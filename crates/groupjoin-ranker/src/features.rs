@@ -74,6 +74,19 @@ pub struct TextFeatures {
     pub embedding: Vec<f32>,
 }
 
+#[cfg(test)]
+impl TextFeatures {
+    /// A random instruction of `len` tokens of width `dim`, for tests: token states in
+    /// `[-1, 1)`, then the sentence embedding in `[-0.1, 0.1)`.
+    pub(crate) fn random(rng: &mut impl rand::RngExt, len: usize, dim: usize) -> Self {
+        Self {
+            tokens: (0..len * dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
+            len,
+            embedding: (0..dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
+        }
+    }
+}
+
 impl TextFeatures {
     /// From an encoder output.
     ///

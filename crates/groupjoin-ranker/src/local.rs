@@ -142,12 +142,17 @@ mod tests {
         }
     }
 
-    fn ranks_locally_as_whole(cfg: &Config) {
-        let cfg = cfg.clone();
+    /// A model of `cfg` with its variables drawn from `seed`.
+    fn seeded_model(cfg: &Config, seed: u64) -> GeoEncoder {
         let varmap = VarMap::new();
-        let device = candle_core::Device::Cpu;
-        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
-        crate::train::reseed(&varmap, 3).unwrap();
+        let model =
+            GeoEncoder::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &candle_core::Device::Cpu)).unwrap();
+        crate::train::reseed(&varmap, seed).unwrap();
+        model
+    }
+
+    fn ranks_locally_as_whole(cfg: &Config) {
+        let model = seeded_model(cfg, 3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         let people: Vec<Person> = (0..9)
             .map(|i| Person::new(i, Point2::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0)), Some(0.3)))
@@ -155,11 +160,7 @@ mod tests {
         let label: Vec<f32> = (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect();
         let landmarks = [LandmarkInput { label_embedding: label, outline: vec![Point2::new(1.0, 2.0)] }];
         let scene = SceneInput { robot: Pose2::new(0.5, -0.5, 0.3), people: &people, landmarks: &landmarks };
-        let text = TextFeatures {
-            tokens: (0..5 * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            len: 5,
-            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
-        };
+        let text = TextFeatures::random(&mut rng, 5, cfg.text_dim);
         let hypotheses = vec![vec![0, 1, 2], vec![3, 4], vec![5, 6, 7, 8], vec![0, 8]];
         let local = rank_local(&model, &scene, &text, &hypotheses, None).unwrap();
         let features = features::scene_features(&scene, cfg.scale, cfg.text_dim).unwrap();
@@ -177,10 +178,7 @@ mod tests {
         // only, so a far-off crowd changes neither the tokens nor the local scenes.
         let cfg = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
         assert_eq!(cfg.readout, Readout::Shared);
-        let varmap = VarMap::new();
-        let device = candle_core::Device::Cpu;
-        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
-        crate::train::reseed(&varmap, 5).unwrap();
+        let model = seeded_model(&cfg, 5);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
         let near: Vec<Person> = (0..40)
             .map(|i| {
@@ -190,11 +188,7 @@ mod tests {
             .collect();
         let mut all = near.clone();
         all.extend((40..70).map(|i| Person::new(i, Point2::new(60.0 + f64::from(i), 30.0), Some(0.0))));
-        let text = TextFeatures {
-            tokens: (0..4 * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            len: 4,
-            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
-        };
+        let text = TextFeatures::random(&mut rng, 4, cfg.text_dim);
         let hypotheses = vec![vec![0, 1, 2], vec![8, 9, 16, 17], vec![39]];
         let rank = |people: &[Person]| {
             let scene = SceneInput { robot: Pose2::new(1.0, -2.0, 0.4), people, landmarks: &[] };

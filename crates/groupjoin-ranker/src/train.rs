@@ -218,12 +218,8 @@ mod tests {
             [LandmarkInput { label_embedding: label, outline: vec![Point2::new(1.0, 2.0), Point2::new(1.5, 2.5)] }];
         let scene = SceneInput { robot: Pose2::new(0.5, -0.5, 0.3), people: &persons, landmarks: &landmarks };
         let scene = scene_features(&scene, cfg.scale, cfg.text_dim).expect("valid scene");
-        let mut text = |len: usize| TextFeatures {
-            tokens: (0..len * cfg.text_dim).map(|_| rng.random_range(-1.0..1.0)).collect(),
-            len,
-            embedding: (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect(),
-        };
-        let (text, mismatched) = (text(tokens), text(tokens + 2));
+        let text = TextFeatures::random(rng, tokens, cfg.text_dim);
+        let mismatched = TextFeatures::random(rng, tokens + 2, cfg.text_dim);
         Sample {
             scene,
             text,
