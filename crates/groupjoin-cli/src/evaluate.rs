@@ -79,6 +79,19 @@ pub(crate) enum EvalCommand {
         #[command(flatten)]
         weights: WeightDirs,
     },
+    /// Grounding on the real F-formation recordings: every annotated group whose members
+    /// all have a position is a target, named by a cue its frame supports (its size, side,
+    /// distance, or clearly the most or fewest people), with the robot placed outside the
+    /// gathering. Per dataset, per cue and per target size. Prints Markdown tables.
+    RecordedGrounding {
+        #[command(flatten)]
+        recorded: crate::grounding::RecordedArgs,
+        /// Seed of the robot placements and the phrasing.
+        #[arg(long, default_value_t = 13)]
+        seed: u64,
+        #[command(flatten)]
+        weights: WeightDirs,
+    },
     /// The baselines on leave-one-out scenes from the real F-formation recordings (a
     /// member of a group of 3 or more removed; truth = the rest), next to the held-out
     /// person's own pose scored by the same rules, with human agreement.
@@ -132,6 +145,9 @@ pub(crate) enum EvalCommand {
 
 pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
     match command {
+        EvalCommand::RecordedGrounding { recorded, seed, weights } => {
+            crate::grounding::eval_recorded(&recorded, seed, &weights.ranker(), &weights.text())
+        }
         EvalCommand::Grounding { seed, count, robot_turn, count_instructions, typos, generator, weights } => {
             let turn = crate::grounding::robot_turn(&robot_turn)?;
             let variant = crate::grounding::Variant { counts: count_instructions, typos, generator: &generator };

@@ -254,8 +254,7 @@ pub(crate) fn eval_grounding(
     ranker_dir: &Path,
     text: &Path,
 ) -> anyhow::Result<ExitCode> {
-    let encoder = TextEncoder::from_dir(text)?;
-    let ranker = Ranker::from_dir(ranker_dir)?;
+    let (encoder, ranker) = models(ranker_dir, text)?;
     let cfg = ranker.model().config().clone();
     let labels = Labels::new(&encoder);
     let params = generator.grounding();
@@ -296,5 +295,126 @@ pub(crate) fn eval_grounding(
     }
     bar.finish_and_clear();
     tallies.print(sims.len(), seed);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Which real F-formation recordings to ground in.
+#[derive(clap::Args, Debug)]
+pub(crate) struct RecordedArgs {
+    /// Directory holding the four F-formation JSON files (coffeebreak.json,
+    /// cocktailparty.json, gdet.json, synth.json).
+    #[arg(long)]
+    pub(crate) recorded: Option<std::path::PathBuf>,
+    /// Only these datasets, by name (CoffeeBreak, CocktailParty, GDet, Synth; comma
+    /// separated) [default: all four].
+    #[arg(long, value_delimiter = ',')]
+    pub(crate) datasets: Vec<String>,
+}
+
+impl RecordedArgs {
+    /// The chosen datasets, in the files' order.
+    pub(crate) fn load(&self) -> anyhow::Result<Vec<groupjoin::eval::fformation::Dataset>> {
+        let dir = self.recorded.as_ref().ok_or_else(|| anyhow::anyhow!("--recorded DIR is needed"))?;
+        let all = groupjoin::eval::fformation::Dataset::load_dir(dir)?;
+        for name in &self.datasets {
+            anyhow::ensure!(
+                all.iter().any(|d| d.name.eq_ignore_ascii_case(name)),
+                "--datasets {name:?}: not one of {:?}",
+                all.iter().map(|d| d.name.as_str()).collect::<Vec<_>>()
+            );
+        }
+        let keep = |d: &groupjoin::eval::fformation::Dataset| {
+            self.datasets.is_empty() || self.datasets.iter().any(|n| d.name.eq_ignore_ascii_case(n))
+        };
+        Ok(all.into_iter().filter(keep).collect())
+    }
+
+    /// The grounding scenes of the chosen datasets, robots placed by `seed`.
+    pub(crate) fn scenes(&self, seed: u64) -> anyhow::Result<Vec<Simulated>> {
+        Ok(self.load()?.iter().flat_map(|d| groupjoin::eval::fformation::grounding_scenes(d, seed)).collect())
+    }
+}
+
+/// The text encoder and the ranker of the evaluation.
+fn models(ranker_dir: &Path, text: &Path) -> anyhow::Result<(TextEncoder, Ranker)> {
+    Ok((TextEncoder::from_dir(text)?, Ranker::from_dir(ranker_dir)?))
+}
+
+/// The tallies of `eval recorded-grounding`.
+#[derive(Default)]
+struct RecordedTallies {
+    all: GroundingTally,
+    near: GroundingTally,
+    by_cue: HashMap<&'static str, GroundingTally>,
+    by_size: std::collections::BTreeMap<usize, GroundingTally>,
+}
+
+impl RecordedTallies {
+    /// Ranks one dataset's scenes; returns its own tallies (the ranker's and the
+    /// nearest-group heuristic's) and adds them to the totals.
+    fn dataset(
+        &mut self,
+        scenes: &[Simulated],
+        (encoder, ranker): (&TextEncoder, &Ranker),
+    ) -> anyhow::Result<(GroundingTally, GroundingTally)> {
+        let cfg = ranker.model().config().clone();
+        let labels = Labels::new(encoder);
+        let texts = encode_all(encoder, &scenes.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
+        let (mut tally, mut near) = (GroundingTally::default(), GroundingTally::default());
+        for (s, text) in scenes.iter().zip(&texts) {
+            let truth = s.scene.truth.as_ref().expect("recorded scenes have truth");
+            let prep = Prepared::from_scene(&s.scene, &labels, &cfg)?.linked()?;
+            let c = &prep.candidates;
+            let ranking = prep.rank_instruction(ranker.model(), &s.scene.instruction, text)?;
+            let topo = Some((ranking.topology, truth.topology));
+            for t in [
+                &mut tally,
+                &mut self.all,
+                self.by_cue.entry(s.cue.as_str()).or_default(),
+                self.by_size.entry(truth.group.len()).or_default(),
+            ] {
+                t.add(&c[ranking.best], &truth.group, c, topo);
+            }
+            let n = nearest_matching(&s.scene.robot.pose(), &prep.people, c, &s.scene.instruction);
+            let picked = n.map_or(Vec::new(), |k| c[k].clone());
+            near.add(&picked, &truth.group, c, None);
+            self.near.add(&picked, &truth.group, c, None);
+        }
+        Ok((tally, near))
+    }
+}
+
+/// `eval recorded-grounding`: the ranker on grounding scenes built from the real
+/// F-formation recordings ([`groupjoin::eval::fformation::grounding_scenes`]), per
+/// dataset, per cue and per target size, next to the nearest-group heuristic.
+pub(crate) fn eval_recorded(
+    recorded: &RecordedArgs,
+    seed: u64,
+    ranker_dir: &Path,
+    text: &Path,
+) -> anyhow::Result<ExitCode> {
+    let (encoder, ranker) = models(ranker_dir, text)?;
+    let header = "| scenes | count | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|";
+    let mut tallies = RecordedTallies::default();
+    println!("Grounding on recorded F-formation frames (robot placement and phrasing seeded by {seed}):\n\n{header}");
+    for dataset in recorded.load()? {
+        let scenes = groupjoin::eval::fformation::grounding_scenes(&dataset, seed);
+        let (tally, near) = tallies.dataset(&scenes, (&encoder, &ranker))?;
+        println!("{}", row(&format!("{}, GeoEncoder ranker", dataset.name), &tally));
+        println!("{}", row(&format!("{}, nearest group matching the topology word", dataset.name), &near));
+        println!("true group absent from the candidates: {:.1} %", 100.0 * tally.absent_rate());
+    }
+    println!("{}", row("all, GeoEncoder ranker", &tallies.all));
+    println!("{}", row("all, nearest group matching the topology word", &tallies.near));
+    println!(
+        "\ntrue group absent from the candidates: {:.1} % of {} scenes\n\nBy cue:\n\n{header}",
+        100.0 * tallies.all.absent_rate(),
+        tallies.all.scenes
+    );
+    print_by_cue(&tallies.by_cue, "");
+    println!("\nBy the target's size:\n\n{header}");
+    for (size, t) in &tallies.by_size {
+        println!("{}", row(&format!("{size} people"), t));
+    }
     Ok(ExitCode::SUCCESS)
 }

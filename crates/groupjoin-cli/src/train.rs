@@ -166,6 +166,11 @@ pub(crate) struct TrainRankerArgs {
     #[command(flatten)]
     generator: crate::generator::GeneratorArgs,
     #[command(flatten)]
+    recorded: crate::grounding::RecordedArgs,
+    /// Robot placements per recorded target group (each a scene of its own).
+    #[arg(long, default_value_t = 3)]
+    recorded_placements: u64,
+    #[command(flatten)]
     run: RunArgs,
 }
 
@@ -252,6 +257,14 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     } else {
         training_scenes(args.count, args.seed, args.goal_scenes)?
     };
+    let mut sims = sims;
+    if args.recorded.recorded.is_some() {
+        // Placement seeds from 100 on: the evaluation's default seed (13) places the robot
+        // elsewhere.
+        for p in 0..args.recorded_placements {
+            sims.extend(args.recorded.scenes(100 + p)?);
+        }
+    }
     let train = samples(&sims, &labels, &cfg, args.train_seed)?;
     let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
     eprintln!(

@@ -135,3 +135,32 @@ fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
     assert_eq!(sampled["poses"], run(&["--samples", "7", "--seed", "3"])["poses"], "seeded samples are reproducible");
     assert_ne!(sampled["poses"], run(&["--samples", "7", "--seed", "4"])["poses"], "the seed is used");
 }
+
+#[test]
+fn recorded_grounding_ranks_the_chosen_datasets_and_names_unknown_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    // A pair and a trio 4 m apart in every file, under the four names `load_dir` reads.
+    for (file, name) in
+        [("coffeebreak", "CoffeeBreak"), ("cocktailparty", "CocktailParty"), ("gdet", "GDet"), ("synth", "Synth")]
+    {
+        let text = format!(
+            r#"{{"dataset": "{name}", "units": "cm", "frames": [{{"frame": 0, "sequence": "S", "people": [
+                {{"id": 1, "x": 0, "y": 0, "theta": 0.0}}, {{"id": 2, "x": 80, "y": 0, "theta": 3.14}},
+                {{"id": 3, "x": 400, "y": 0, "theta": 0.0}}, {{"id": 4, "x": 480, "y": 50, "theta": 3.6}},
+                {{"id": 5, "x": 480, "y": -50, "theta": 2.6}}], "groups": [[1, 2], [3, 4, 5]]}}]}}"#
+        );
+        std::fs::write(dir.path().join(format!("{file}.json")), text).unwrap();
+    }
+    let run = |datasets: &str| {
+        bin().args(["eval", "recorded-grounding", "--recorded"]).arg(dir.path()).args(["--datasets", datasets]).output()
+    };
+    let out = run("gdet").unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("| GDet, GeoEncoder ranker | 2 |") && !text.contains("Synth"), "{text}");
+    assert!(text.contains("| all, GeoEncoder ranker | 2 |"), "{text}");
+    let out = run("Nope").unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--datasets \"Nope\"") && err.contains("CocktailParty"), "{err}");
+}

@@ -265,9 +265,17 @@ impl Prepared {
     /// # Errors
     /// As [`samples`].
     pub fn new(sim: &Simulated, labels: &Labels<'_>, cfg: &Config) -> Result<Self> {
-        let people = sim.scene.persons()?;
-        let landmarks = labels.landmarks(&sim.scene)?;
-        let robot = ranking_viewpoint(sim.scene.robot.pose(), &people, &sim.scene.instruction);
+        Self::from_scene(&sim.scene, labels, cfg)
+    }
+
+    /// Any scene (a recorded frame, say) with its spectral candidates.
+    ///
+    /// # Errors
+    /// As [`samples`].
+    pub fn from_scene(scene: &Scene, labels: &Labels<'_>, cfg: &Config) -> Result<Self> {
+        let people = scene.persons()?;
+        let landmarks = labels.landmarks(scene)?;
+        let robot = ranking_viewpoint(scene.robot.pose(), &people, &scene.instruction);
         let input = SceneInput { robot, people: &people, landmarks: &landmarks };
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
         let candidates = candidates(&people)?;

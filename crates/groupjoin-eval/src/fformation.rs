@@ -139,7 +139,6 @@ impl Dataset {
 /// 4 m from the group.
 pub fn leave_one_out_scenes(dataset: &Dataset) -> Vec<groupjoin_scene::Scene> {
     use groupjoin_scene::{PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth};
-    const CM: f64 = 0.01;
     let mut out = Vec::new();
     for f in &dataset.frames {
         for (g, group) in f.groups.iter().enumerate() {
@@ -186,4 +185,142 @@ pub fn leave_one_out_scenes(dataset: &Dataset) -> Vec<groupjoin_scene::Scene> {
         }
     }
     out
+}
+
+/// How far beyond the frame's outermost person the robot stands, metres: outside every
+/// group, as a robot arriving at a gathering would.
+const ROBOT_MARGIN_M: std::ops::Range<f64> = 1.5..3.0;
+/// How far the robot's heading may be off the frame's centre, radians.
+const ROBOT_HEADING_NOISE: f64 = 0.3;
+
+/// Grounding scenes from a dataset's recorded frames (`metrics.md`, grounding): for every
+/// annotated group whose members all have a position, a scene with the robot standing
+/// outside the gathering (at a seeded bearing, facing its middle) and an instruction of
+/// the broad generator's in-distribution templates (`groupjoin_sim::phrasing`) that names
+/// the target by a cue the frame supports: its size ("the three people chatting"), its
+/// side, its distance, clearly the most or fewest people, or "the conversation" when it is
+/// the only annotated group. Groups that no cue singles out are skipped. The people the
+/// datasets leave unannotated stand in the scene as bystanders, so they may also be
+/// grouped by the candidates. Positions are converted from centimetres to metres. Each
+/// scene's groups are the frame's annotated groups, the target first, and its family
+/// [`groupjoin_sim::Family::Recorded`].
+pub fn grounding_scenes(dataset: &Dataset, seed: u64) -> Vec<groupjoin_sim::Simulated> {
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::new();
+    for f in &dataset.frames {
+        let people: Vec<Person> =
+            f.people.iter().map(|p| Person::new(p.id, Point2::from(p.position.coords * CM), p.yaw)).collect();
+        if people.is_empty() {
+            continue;
+        }
+        let centre = groupjoin_social::group::centroid(&people.iter().map(|p| p.position).collect::<Vec<_>>());
+        let reach = people.iter().map(|p| (p.position - centre).norm()).fold(0.0, f64::max);
+        for (g, _) in f.groups.iter().enumerate().filter(|(g, _)| f.complete[*g]) {
+            let bearing = rng.random_range(0.0..std::f64::consts::TAU);
+            let r = reach + rng.random_range(ROBOT_MARGIN_M);
+            let (x, y) = (centre.x + r * bearing.cos(), centre.y + r * bearing.sin());
+            let yaw = bearing + std::f64::consts::PI + rng.random_range(-ROBOT_HEADING_NOISE..ROBOT_HEADING_NOISE);
+            let robot = groupjoin_geometry::Pose2::new(x, y, groupjoin_geometry::math::normalize_angle(yaw));
+            let views = group_views(f, &people, g, &robot);
+            let Some((cues, cue, instruction)) = recorded_instruction(&mut rng, &views) else { continue };
+            let name = format!("{}_{}_f{}_g{}", dataset.name, f.sequence, f.frame, g);
+            let order = std::iter::once(g).chain((0..f.groups.len()).filter(|o| *o != g));
+            let groups = order
+                .map(|o| groupjoin_sim::SimGroup {
+                    members: f.groups[o].clone(),
+                    topology: groupjoin_scene::Topology::Conversation,
+                    kind: views[0].kind,
+                })
+                .collect();
+            out.push(groupjoin_sim::Simulated {
+                scene: recorded_scene(name, instruction, &robot, &people, &f.groups[g]),
+                groups,
+                cues,
+                cue,
+                family: groupjoin_sim::Family::Recorded,
+            });
+        }
+    }
+    out
+}
+
+/// Centimetres to metres.
+const CM: f64 = 0.01;
+
+/// Every annotated group of a frame as the robot sees it, `target` first.
+fn group_views(
+    f: &Frame,
+    people: &[Person],
+    target: usize,
+    robot: &groupjoin_geometry::Pose2,
+) -> Vec<groupjoin_sim::language::GroupView> {
+    use groupjoin_sim::language::{GroupView, landmarks};
+    let order = std::iter::once(target).chain((0..f.groups.len()).filter(|g| *g != target));
+    order
+        .map(|g| {
+            let pts: Vec<Point2> = people.iter().filter(|p| f.groups[g].contains(&p.id)).map(|p| p.position).collect();
+            let local = robot.inverse_transform_point(&groupjoin_social::group::centroid(&pts));
+            GroupView {
+                topology: groupjoin_scene::Topology::Conversation,
+                // No cue used here reads the landmark: recordings have none.
+                kind: &landmarks(groupjoin_scene::Topology::Conversation)[0],
+                size: pts.len(),
+                bearing: local.y.atan2(local.x),
+                distance: local.coords.norm(),
+            }
+        })
+        .collect()
+}
+
+/// The cues that single out `views[0]` without a landmark, the one picked, and its
+/// instruction.
+fn recorded_instruction<R: rand::Rng + ?Sized>(
+    rng: &mut R,
+    views: &[groupjoin_sim::language::GroupView],
+) -> Option<(Vec<groupjoin_sim::language::Cue>, groupjoin_sim::language::Cue, String)> {
+    use groupjoin_sim::language::Cue;
+    use groupjoin_sim::phrasing::{Split, cues, instruction};
+    use rand::seq::IndexedRandom;
+    let mut usable: Vec<Cue> =
+        cues(views).into_iter().filter(|c| !matches!(c, Cue::Landmark | Cue::Errand | Cue::Topology)).collect();
+    if views.len() == 1 {
+        usable.push(Cue::Topology);
+    }
+    let cue = *usable.choose(rng)?;
+    let text = instruction(rng, Split::InDistribution, views, cue);
+    Some((usable, cue, text))
+}
+
+/// The scene of one recorded target group.
+fn recorded_scene(
+    name: String,
+    instruction: String,
+    robot: &groupjoin_geometry::Pose2,
+    people: &[Person],
+    group: &[PersonId],
+) -> groupjoin_scene::Scene {
+    use groupjoin_scene::{PersonSpec, RobotSpec, Scene, Topology, Truth};
+    let specs = people
+        .iter()
+        .map(|p| PersonSpec {
+            id: p.id,
+            x: Some(p.position.x),
+            y: Some(p.position.y),
+            yaw: p.yaw,
+            bbox: None,
+            path: Vec::new(),
+        })
+        .collect();
+    let robot = RobotSpec { x: robot.x, y: robot.y, yaw: robot.yaw, radius: 0.3 };
+    let mut scene = Scene::new(name, instruction, robot, specs);
+    scene.truth = Some(Truth {
+        group: group.to_vec(),
+        topology: Topology::Conversation,
+        queue_head: None,
+        focal: None,
+        joiner: None,
+    });
+    scene
 }

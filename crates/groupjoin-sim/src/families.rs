@@ -50,6 +50,9 @@ pub enum Family {
     Arcs,
     /// A ring of 200 to 320 degrees around a street performer, one or two deep.
     Ring,
+    /// A conversation group of a real recording (`groupjoin-eval`'s F-formation frames):
+    /// never drawn by the generators, so not in [`Family::ALL`].
+    Recorded,
 }
 
 impl Family {
@@ -85,7 +88,8 @@ impl Family {
             | Family::Pair
             | Family::TightPair
             | Family::AroundTable
-            | Family::TableSides => Topology::Conversation,
+            | Family::TableSides
+            | Family::Recorded => Topology::Conversation,
             Family::Rows | Family::Arcs | Family::Ring => Topology::Audience,
         }
     }
@@ -112,6 +116,7 @@ impl Family {
             Family::Rows => "rows",
             Family::Arcs => "arcs",
             Family::Ring => "ring",
+            Family::Recorded => "recorded",
         }
     }
 
@@ -131,6 +136,8 @@ impl Family {
             Family::AroundTable | Family::TableSides => 3..=8,
             Family::Rows | Family::Arcs => 2..=16,
             Family::Ring => 5..=16,
+            // The recordings' annotated groups.
+            Family::Recorded => 2..=6,
         }
     }
 }
