@@ -328,11 +328,6 @@ impl RecordedArgs {
         };
         Ok(all.into_iter().filter(keep).collect())
     }
-
-    /// The grounding scenes of the chosen datasets, robots placed by `seed`.
-    pub(crate) fn scenes(&self, seed: u64) -> anyhow::Result<Vec<Simulated>> {
-        Ok(self.load()?.iter().flat_map(|d| groupjoin::eval::fformation::grounding_scenes(d, seed)).collect())
-    }
 }
 
 /// The text encoder and the ranker of the evaluation.

@@ -252,17 +252,17 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
         !generator.shifted && !generator.shifted_queues,
         "the shifted split is never used for training or model selection: drop --shifted / --shifted-queues"
     );
-    let sims = if generator.broad {
+    let mut sims = if generator.broad {
         broad_training_scenes(args.count, args.seed, args.goal_scenes)?
     } else {
         training_scenes(args.count, args.seed, args.goal_scenes)?
     };
-    let mut sims = sims;
     if args.recorded.recorded.is_some() {
+        let datasets = args.recorded.load()?;
         // Placement seeds from 100 on: the evaluation's default seed (13) places the robot
         // elsewhere.
         for p in 0..args.recorded_placements {
-            sims.extend(args.recorded.scenes(100 + p)?);
+            sims.extend(datasets.iter().flat_map(|d| groupjoin::eval::fformation::grounding_scenes(d, 100 + p)));
         }
     }
     let train = samples(&sims, &labels, &cfg, args.train_seed)?;

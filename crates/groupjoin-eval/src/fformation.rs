@@ -141,25 +141,14 @@ pub fn leave_one_out_scenes(dataset: &Dataset) -> Vec<groupjoin_scene::Scene> {
     use groupjoin_scene::{PersonSpec, PoseSpec, RobotSpec, Scene, Topology, Truth};
     let mut out = Vec::new();
     for f in &dataset.frames {
+        let metres = in_metres(f);
         for (g, group) in f.groups.iter().enumerate() {
             let members: Vec<&Person> = group.iter().filter_map(|id| f.people.iter().find(|p| p.id == *id)).collect();
             if !f.complete[g] || members.len() < 3 || members.iter().any(|p| p.yaw.is_none()) {
                 continue;
             }
             for held in &members {
-                let people: Vec<PersonSpec> = f
-                    .people
-                    .iter()
-                    .filter(|p| p.id != held.id)
-                    .map(|p| PersonSpec {
-                        id: p.id,
-                        x: Some(p.position.x * CM),
-                        y: Some(p.position.y * CM),
-                        yaw: p.yaw,
-                        bbox: None,
-                        path: Vec::new(),
-                    })
-                    .collect();
+                let people: Vec<PersonSpec> = metres.iter().filter(|p| p.id != held.id).map(person_spec).collect();
                 let rest: Vec<PersonId> = group.iter().copied().filter(|id| *id != held.id).collect();
                 let n = members.len() as f64;
                 let (cx, cy) = (
@@ -210,8 +199,7 @@ pub fn grounding_scenes(dataset: &Dataset, seed: u64) -> Vec<groupjoin_sim::Simu
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     for f in &dataset.frames {
-        let people: Vec<Person> =
-            f.people.iter().map(|p| Person::new(p.id, Point2::from(p.position.coords * CM), p.yaw)).collect();
+        let people = in_metres(f);
         if people.is_empty() {
             continue;
         }
@@ -223,12 +211,13 @@ pub fn grounding_scenes(dataset: &Dataset, seed: u64) -> Vec<groupjoin_sim::Simu
             let (x, y) = (centre.x + r * bearing.cos(), centre.y + r * bearing.sin());
             let yaw = bearing + std::f64::consts::PI + rng.random_range(-ROBOT_HEADING_NOISE..ROBOT_HEADING_NOISE);
             let robot = groupjoin_geometry::Pose2::new(x, y, groupjoin_geometry::math::normalize_angle(yaw));
-            let views = group_views(f, &people, g, &robot);
+            let order: Vec<usize> = std::iter::once(g).chain((0..f.groups.len()).filter(|o| *o != g)).collect();
+            let views = group_views(f, &people, &order, &robot);
             let Some((cues, cue, instruction)) = recorded_instruction(&mut rng, &views) else { continue };
             let name = format!("{}_{}_f{}_g{}", dataset.name, f.sequence, f.frame, g);
-            let order = std::iter::once(g).chain((0..f.groups.len()).filter(|o| *o != g));
             let groups = order
-                .map(|o| groupjoin_sim::SimGroup {
+                .iter()
+                .map(|&o| groupjoin_sim::SimGroup {
                     members: f.groups[o].clone(),
                     topology: groupjoin_scene::Topology::Conversation,
                     kind: views[0].kind,
@@ -249,17 +238,35 @@ pub fn grounding_scenes(dataset: &Dataset, seed: u64) -> Vec<groupjoin_sim::Simu
 /// Centimetres to metres.
 const CM: f64 = 0.01;
 
-/// Every annotated group of a frame as the robot sees it, `target` first.
+/// A frame's people with their positions in metres.
+fn in_metres(f: &Frame) -> Vec<Person> {
+    // The loader already normalised the facings; only the unit changes.
+    f.people.iter().map(|p| Person { position: Point2::from(p.position.coords * CM), ..*p }).collect()
+}
+
+/// The scene record of a person whose position is in metres.
+fn person_spec(p: &Person) -> groupjoin_scene::PersonSpec {
+    groupjoin_scene::PersonSpec {
+        id: p.id,
+        x: Some(p.position.x),
+        y: Some(p.position.y),
+        yaw: p.yaw,
+        bbox: None,
+        path: Vec::new(),
+    }
+}
+
+/// The annotated groups of a frame in `order` (the target first) as the robot sees them.
 fn group_views(
     f: &Frame,
     people: &[Person],
-    target: usize,
+    order: &[usize],
     robot: &groupjoin_geometry::Pose2,
 ) -> Vec<groupjoin_sim::language::GroupView> {
     use groupjoin_sim::language::{GroupView, landmarks};
-    let order = std::iter::once(target).chain((0..f.groups.len()).filter(|g| *g != target));
     order
-        .map(|g| {
+        .iter()
+        .map(|&g| {
             let pts: Vec<Point2> = people.iter().filter(|p| f.groups[g].contains(&p.id)).map(|p| p.position).collect();
             let local = robot.inverse_transform_point(&groupjoin_social::group::centroid(&pts));
             GroupView {
@@ -301,18 +308,8 @@ fn recorded_scene(
     people: &[Person],
     group: &[PersonId],
 ) -> groupjoin_scene::Scene {
-    use groupjoin_scene::{PersonSpec, RobotSpec, Scene, Topology, Truth};
-    let specs = people
-        .iter()
-        .map(|p| PersonSpec {
-            id: p.id,
-            x: Some(p.position.x),
-            y: Some(p.position.y),
-            yaw: p.yaw,
-            bbox: None,
-            path: Vec::new(),
-        })
-        .collect();
+    use groupjoin_scene::{RobotSpec, Scene, Topology, Truth};
+    let specs = people.iter().map(person_spec).collect();
     let robot = RobotSpec { x: robot.x, y: robot.y, yaw: robot.yaw, radius: 0.3 };
     let mut scene = Scene::new(name, instruction, robot, specs);
     scene.truth = Some(Truth {
