@@ -3,6 +3,7 @@
 //! (`weights/ranker-per-hypothesis`), and how the time grows with the number of
 //! hypotheses (criterion). The instruction is encoded once
 //! outside the loop (it is shared with the goal decoder; `benches/text.rs` times it).
+//! Group `appearance`: the offline clothing-colour cue on the same scene.
 //! Run with `RAYON_NUM_THREADS=2 cargo bench --bench ranker`.
 
 mod common;
@@ -51,5 +52,51 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The offline appearance cue on the same scene: every person's colour read from a
+/// rendered 320 x 240 frame, then the cue's gate, matches and the prior on every candidate.
+fn appearance(c: &mut Criterion) {
+    use groupjoin::geometry::render::{Cylinder, RenderScene, render_rgbd};
+    use groupjoin::geometry::{Camera, Intrinsics, Mount, PlacementParams};
+    let dir = groupjoin::default_weights_dir();
+    let model = groupjoin::ranker::appearance::AppearanceModel::from_dir(dir.join("appearance")).unwrap();
+    let text = TextEncoder::from_dir(dir.join("text-encoder")).unwrap();
+    let (mut obs, _) = common::scene(20);
+    let people = obs.place().unwrap();
+    let cands = spectral_and_linkage(&HypothesisParams::new().check().unwrap(), &people).unwrap();
+    let centre = people.iter().fold(obs.robot.position(), |a, p| a + (p.position - obs.robot.position()) / 20.0);
+    obs.robot.yaw = (centre.y - obs.robot.y).atan2(centre.x - obs.robot.x);
+    let k = Intrinsics { width: 320, height: 240, fx: 120.0, fy: 120.0, cx: 159.5, cy: 119.5 };
+    let camera = Camera::try_new(k, Mount { z: 1.3, pitch: 0.05, ..Mount::default() }).unwrap();
+    let palette = [[205, 35, 35], [35, 70, 210], [35, 160, 60], [235, 215, 45]];
+    let cylinders = people
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Cylinder { center: p.position, radius: 0.22, height: 1.7, color: palette[i % 4] })
+        .collect();
+    let world = RenderScene { cylinders, walls: vec![], floor_color: [150; 3], sky_color: [200; 3], max_range: 20.0 };
+    let frame = render_rgbd(&world, &camera, &obs.robot, 0.001).unwrap();
+    obs.rgbd = Some(groupjoin::Rgbd {
+        camera,
+        depth: frame.depth,
+        placement: PlacementParams::default(),
+        rgb: Some(frame.rgb),
+    });
+    let embedding = text.embed("Join the people in red.").unwrap();
+    let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
+    let seen = obs.colours(&people);
+    let mut group = c.benchmark_group("appearance");
+    group.bench_function(
+        format!("read the colours of 20 people ({} seen) from a 320x240 frame", seen.iter().flatten().count()),
+        |b| b.iter(|| obs.colours(black_box(&people))),
+    );
+    group.bench_function(format!("gate, matches and the prior on {} candidates", cands.len()), |b| {
+        b.iter(|| {
+            let cue = model.read(black_box(&embedding), &seen).unwrap();
+            cue.prior(&ids, &cands, model.config().fusion_weight)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, appearance);
 criterion_main!(benches);

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 pub use groupjoin_geometry::Landmark;
-use groupjoin_geometry::math::Point2;
+use groupjoin_geometry::math::{Point2, Point3};
 use groupjoin_geometry::{
     BBox, Camera, DepthImage, GeometryError, Obstacle, Person, PersonId, PlacementParams, Pose2, place_person,
     validate_people,
@@ -69,6 +69,10 @@ pub struct Rgbd {
     pub depth: DepthImage,
     /// How boxes are turned into positions.
     pub placement: PlacementParams,
+    /// The colour image of the same view, row-major, the depth image's size: the
+    /// people's clothing colours are read from it for instructions that name them
+    /// ([`crate::Pipeline::join_goal`]'s appearance cue). `None`: geometry only.
+    pub rgb: Option<Vec<[u8; 3]>>,
 }
 
 /// What the robot observes when it is told to join a group.
@@ -110,10 +114,54 @@ impl Observation {
             robot,
             robot_radius: 0.3,
             people: boxes.into_iter().map(|(id, bbox, yaw)| Detection::Boxed { id, bbox, yaw }).collect(),
-            rgbd: Some(Rgbd { camera, depth, placement: PlacementParams::default() }),
+            rgbd: Some(Rgbd { camera, depth, placement: PlacementParams::default(), rgb: None }),
             obstacles: Vec::new(),
             landmarks: Vec::new(),
         }
+    }
+
+    /// With the colour image of the RGB-D frame (row-major, the depth image's size), so
+    /// that instructions naming people by their clothing can be grounded. No effect on an
+    /// observation without a frame.
+    pub fn with_rgb(mut self, rgb: Vec<[u8; 3]>) -> Self {
+        if let Some(frame) = self.rgbd.as_mut() {
+            frame.rgb = Some(rgb);
+        }
+        self
+    }
+
+    /// Each person's clothing colour (channels in `[0, 1]`), read from the RGB-D frame's
+    /// colour image ([`groupjoin_geometry::appearance::person_colour`]) for `people`
+    /// (placed, any order): in a boxed person's own box, and for a tracked person in the
+    /// box their body projects to ([`groupjoin_geometry::appearance::body_box`]), in both
+    /// cases at the depth of their position. `None` without a colour image, for a person
+    /// out of view, or where too little of them is seen (someone nearer hides them).
+    pub fn colours(&self, people: &[Person]) -> Vec<Option<[f32; 3]>> {
+        use groupjoin_geometry::appearance::{ColourParams, body_box, person_colour};
+        let Some(Rgbd { camera, depth, rgb: Some(rgb), .. }) = self.rgbd.as_ref() else {
+            return vec![None; people.len()];
+        };
+        let boxes: std::collections::HashMap<PersonId, &BBox> = self
+            .people
+            .iter()
+            .filter_map(|d| match d {
+                Detection::Boxed { id, bbox, .. } => Some((*id, bbox)),
+                Detection::Tracked(_) => None,
+            })
+            .collect();
+        let params = ColourParams::default();
+        people
+            .iter()
+            .map(|p| {
+                let axis = Point3::new(p.position.x, p.position.y, 1.0);
+                let axis = camera.project_world_point(&self.robot, &axis)?.depth;
+                let bbox = match boxes.get(&p.id) {
+                    Some(b) => **b,
+                    None => body_box(camera, &self.robot, p.position)?.0,
+                };
+                person_colour(rgb, depth, &bbox, Some(axis), &params)
+            })
+            .collect()
     }
 
     /// With these obstacles.
@@ -150,9 +198,12 @@ impl Observation {
             })
             .collect();
         let rgbd = match (loaded.camera(), loaded.depth.as_ref()) {
-            (Some(camera), Some(depth)) => {
-                Some(Rgbd { camera: *camera, depth: depth.clone(), placement: PlacementParams::default() })
-            }
+            (Some(camera), Some(depth)) => Some(Rgbd {
+                camera: *camera,
+                depth: depth.clone(),
+                placement: PlacementParams::default(),
+                rgb: loaded.rgb.as_ref().map(|img| img.pixels().map(|p| p.0).collect()),
+            }),
             _ => None,
         };
         Self {

@@ -34,6 +34,7 @@ use groupjoin_geometry::{Person, PersonId};
 use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel, PoseCheck, Preference};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
+use groupjoin_ranker::appearance::AppearanceModel;
 use groupjoin_ranker::evidence::Evidence;
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
@@ -58,6 +59,7 @@ pub struct Pipeline {
     ranker: Ranker,
     goal: GoalModel,
     preference: Option<Preference>,
+    appearance: Option<AppearanceModel>,
     hypotheses: ValidHypothesisParams,
     labels: EmbeddingCache,
     /// The last few instructions' encodings: a robot repeats one instruction frame after
@@ -86,7 +88,14 @@ impl Pipeline {
         let goal = GoalModel::from_dir(dir.join("goal")).map_err(|e| load_err("goal decoder", "goal")(e.into()))?;
         let preference = Preference::from_dir(dir.join("preference"))
             .map_err(|e| load_err("joiners' preference", "preference")(e.into()))?;
-        Ok(Self::from_parts(text, ranker, goal).with_preference(Some(preference)))
+        // Optional, so that a weights directory from before the appearance cue still loads.
+        let appearance = if dir.join("appearance").join("config.json").exists() {
+            let model = AppearanceModel::from_dir(dir.join("appearance"));
+            Some(model.map_err(|e| load_err("appearance cue", "appearance")(e.into()))?)
+        } else {
+            None
+        };
+        Ok(Self::from_parts(text, ranker, goal).with_preference(Some(preference)).with_appearance(appearance))
     }
 
     /// From models loaded elsewhere (other directories, a freshly trained model), without
@@ -97,6 +106,7 @@ impl Pipeline {
             ranker,
             goal,
             preference: None,
+            appearance: None,
             hypotheses: HypothesisParams::new().check().expect("the defaults are valid"),
             labels: EmbeddingCache::default(),
             instructions: Mutex::new(Vec::new()),
@@ -108,6 +118,15 @@ impl Pipeline {
     /// of conversations.
     pub fn with_preference(mut self, preference: Option<Preference>) -> Self {
         self.preference = preference;
+        self
+    }
+
+    /// With (or, given `None`, without) the appearance cue: instructions that name people
+    /// by their clothing colour ("join the two people in red") weigh on the candidates
+    /// when the observation has an RGB-D frame with its colour image
+    /// ([`groupjoin_ranker::appearance`]).
+    pub fn with_appearance(mut self, appearance: Option<AppearanceModel>) -> Self {
+        self.appearance = appearance;
         self
     }
 
@@ -187,7 +206,9 @@ impl Pipeline {
         // scene's middle, so where the robot happens to face does not change the group; a
         // count the instruction states weighs on the candidates' sizes.
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
-        let ranking = self.ranker.rank_instruction(&scene, text, &instruction, &candidates)?;
+        let extra = self.appearance_prior(observation, &people, &instruction.embedding, &candidates)?;
+        let ranking =
+            self.ranker.rank_instruction_with_prior(&scene, text, &instruction, &candidates, extra.as_deref())?;
         // The ranker's own pick first (its topology head speaks for it), then the rest.
         let mut order = ranking.order();
         order.retain(|&i| i != ranking.best);
@@ -242,6 +263,25 @@ impl Pipeline {
             goals.push(goal);
         }
         Ok(goals)
+    }
+
+    /// The appearance cue's prior on each candidate: `None` without the model or when no
+    /// person's colour is seen.
+    fn appearance_prior(
+        &self,
+        observation: &Observation,
+        people: &[Person],
+        embedding: &[f32],
+        candidates: &[Vec<PersonId>],
+    ) -> Result<Option<Vec<f32>>> {
+        let Some(model) = &self.appearance else { return Ok(None) };
+        let colours = observation.colours(people);
+        if colours.iter().all(Option::is_none) {
+            return Ok(None);
+        }
+        let cue = model.read(embedding, &colours)?;
+        let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
+        Ok(Some(cue.prior(&ids, candidates, model.config().fusion_weight)))
     }
 
     /// The instruction's encoding and the landmarks' inputs, both from their caches when

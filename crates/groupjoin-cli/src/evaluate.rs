@@ -52,6 +52,10 @@ pub(crate) enum EvalCommand {
         #[command(flatten)]
         weights: WeightDirs,
     },
+    /// Grounding by clothing colour: simulated grounding scenes whose people the surround
+    /// rig renders, ranked by the geometry alone and with the appearance cue fused, with
+    /// instructions that name the target by colour and with the scenes' geometric ones.
+    Appearance(crate::appearance::EvalAppearanceArgs),
     /// Joining-pose validity over a directory of scenes with truth, in the paper's
     /// Table II layout (mean ± std over sample indices), per topology and overall, for
     /// a results file (JSON Lines of groupjoin.result/1) or named baselines.
@@ -153,6 +157,7 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
             let variant = crate::grounding::Variant { counts: count_instructions, typos, generator: &generator };
             crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
+        EvalCommand::Appearance(args) => crate::appearance::eval_appearance(&args),
         EvalCommand::Poses { scenes, results, method, samples, seed, by_family, weights } => {
             let all = load_dir(&scenes)?;
             let mut sets = vec![(String::new(), all.clone())];

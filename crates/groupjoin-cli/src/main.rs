@@ -5,6 +5,7 @@
 //! folder of the checkout the binary was built from, so that the binary works from any
 //! folder; each `--goal`, `--ranker`, ... flag overrides one model.
 
+mod appearance;
 mod calibrate;
 mod evaluate;
 mod generator;

@@ -41,6 +41,11 @@ pub(crate) enum TrainCommand {
     /// Reports the cross-dataset hold-out (trained without each dataset, tested on it),
     /// then trains on all of them and writes the weights to --out.
     Preference(crate::preference::TrainPreferenceArgs),
+    /// Train the offline appearance cue: which people an instruction names by their
+    /// clothing colour, read from the surround rig's rendered frames of simulated
+    /// grounding scenes (half of them named by colour). Checkpoints and log.jsonl go to
+    /// --run; the final weights to --out [default: WEIGHTS/appearance].
+    Appearance(crate::appearance::TrainAppearanceArgs),
     /// Fit the per-size regression baseline on scenes with truth.joiner (the simulated
     /// training set) and write its weights.
     Regression {
@@ -180,6 +185,7 @@ pub(crate) fn run(command: TrainCommand) -> anyhow::Result<ExitCode> {
         TrainCommand::Ranker(args) => train_ranker(&args),
         TrainCommand::Calibration(args) => crate::calibrate::calibrate(&args),
         TrainCommand::Preference(args) => crate::preference::train_preference(&args),
+        TrainCommand::Appearance(args) => crate::appearance::train_appearance(&args),
         TrainCommand::Regression { data, out, ridge } => {
             train_regression(&data, &weights_or(out.as_deref(), "regression"), ridge)
         }

@@ -23,6 +23,9 @@ pub enum DataError {
     /// Candidate generation failed.
     #[error("hypotheses: {0}")]
     Partition(Box<groupjoin_partition::PartitionError>),
+    /// Rendering or reading a frame failed.
+    #[error("geometry: {0}")]
+    Geometry(Box<groupjoin_geometry::GeometryError>),
     /// The social rules of a group cannot be built.
     #[error("rules: {0}")]
     Social(Box<groupjoin_social::SocialError>),
@@ -46,6 +49,7 @@ boxed_from!(
     Sim: groupjoin_sim::SimError,
     Partition: groupjoin_partition::PartitionError,
     Social: groupjoin_social::SocialError,
+    Geometry: groupjoin_geometry::GeometryError,
 );
 
 /// `Result` with [`DataError`].

@@ -5,6 +5,7 @@
 //!
 //! - [`goal`]: the goal decoder's energy and heading targets from the social rules, the
 //!   queue-as-audience twins, instruction embeddings, and the per-epoch validation;
+//! - [`appearance`]: dressed, rendered grounding scenes for the appearance cue;
 //! - [`ranker`]: ranker samples from simulated grounding scenes, the true group first,
 //!   spectral candidates and [`negatives`] that differ by a member or two;
 //! - [`oracle`]: oracle-group predictors over scene files: the handcrafted rule, the
@@ -16,6 +17,7 @@
 //! assert!((f1(&[1, 2], &[1, 2, 3]) - 0.8).abs() < 1e-6);
 //! ```
 
+pub mod appearance;
 mod error;
 pub mod goal;
 pub mod negatives;

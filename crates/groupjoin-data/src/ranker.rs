@@ -343,15 +343,31 @@ impl Prepared {
         instruction: &str,
         text: &TextFeatures,
     ) -> groupjoin_ranker::Result<Ranking> {
+        self.rank_instruction_with_prior(model, instruction, text, None)
+    }
+
+    /// As [`Prepared::rank_instruction`], with `extra[i]` added to candidate `i`'s score
+    /// (the appearance cue's prior, say).
+    ///
+    /// # Errors
+    /// As [`Prepared::rank`], and a prior of the wrong length.
+    pub fn rank_instruction_with_prior(
+        &self,
+        model: &GeoEncoder,
+        instruction: &str,
+        text: &TextFeatures,
+        extra: Option<&[f32]>,
+    ) -> groupjoin_ranker::Result<Ranking> {
         let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
+        let (candidates, members) = (&self.candidates, &self.members);
         groupjoin_ranker::rank_instruction_with(
             model,
             &scene,
             &self.features,
-            &self.candidates,
-            &self.members,
+            (candidates, members),
             instruction,
             text,
+            extra,
         )
     }
 }

@@ -18,7 +18,9 @@
 //!   image, robust to holes and background;
 //! - [`Grid`], [`Obstacle`], [`OccupancyGrid`]: metric rasters, obstacle
 //!   rasterisation and robot-radius inflation;
-//! - [`render`]: a small RGB-D ray caster for tests and simulated scenes.
+//! - [`render`]: a small RGB-D ray caster for tests and simulated scenes;
+//! - [`appearance::person_colour`]: a person's clothing colour from a box of an RGB-D
+//!   frame (the ranker's offline appearance cue).
 //!
 //! Conventions are those of `scene-format.md`: world frame right-handed with z up,
 //! metres, yaw in radians counter-clockwise from +x in (-pi, pi].
@@ -48,6 +50,7 @@
 //! Facing is not estimated from images; a person's yaw comes from the caller (a tracker
 //! or keypoint detector) or stays unknown.
 
+pub mod appearance;
 pub mod camera;
 pub mod depth;
 mod error;

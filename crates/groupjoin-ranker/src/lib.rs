@@ -46,6 +46,7 @@
 pub use candle_core;
 pub use candle_nn;
 
+pub mod appearance;
 pub mod confidence;
 pub mod count;
 pub mod evidence;
@@ -80,6 +81,12 @@ pub enum RankerError {
     /// A person is unusable (not finite, out of range, a repeated id).
     #[error(transparent)]
     People(#[from] groupjoin_geometry::GeometryError),
+    /// A field of the appearance model's `config.json` is out of range.
+    #[error("appearance config: `{field}` is zero or out of range")]
+    AppearanceConfig {
+        /// The field.
+        field: &'static str,
+    },
     /// The scene has nobody in it.
     #[error("ranker input: the scene has no people")]
     NoPeople,
@@ -284,12 +291,29 @@ impl Ranker {
         text: &TextEncoding,
         hypotheses: &[Vec<PersonId>],
     ) -> Result<Ranking> {
+        self.rank_instruction_with_prior(scene, instruction, text, hypotheses, None)
+    }
+
+    /// As [`Ranker::rank_instruction`], with `extra[i]` added to hypothesis `i`'s score
+    /// before the best is picked: the [`appearance::AppearanceCue::prior`], say.
+    ///
+    /// # Errors
+    /// As [`Ranker::rank`], and [`RankerError::BadHypothesis`] for an `extra` of the
+    /// wrong length.
+    pub fn rank_instruction_with_prior(
+        &self,
+        scene: &SceneInput<'_>,
+        instruction: &str,
+        text: &TextEncoding,
+        hypotheses: &[Vec<PersonId>],
+        extra: Option<&[f32]>,
+    ) -> Result<Ranking> {
         let cfg = self.model.config();
         let scene = SceneInput { robot: ranking_viewpoint(scene.robot, scene.people, instruction), ..*scene };
         let features = features::scene_features(&scene, cfg.scale, cfg.text_dim)?;
         let members = hypotheses.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>>>()?;
         let text = TextFeatures::from_encoding(text)?;
-        rank_instruction_with(&self.model, &scene, &features, hypotheses, &members, instruction, &text)
+        rank_instruction_with(&self.model, &scene, &features, (hypotheses, &members), instruction, &text, extra)
     }
 
     /// As [`Ranker::rank`], on precomputed features, hypotheses as token indices.
@@ -357,23 +381,33 @@ pub fn rank_features_with_prior(
 /// How [`Ranker::rank_instruction`] ranks a scene whose features (robot already at the
 /// [`ranking_viewpoint`]) and candidates' token indices are built: the count the
 /// instruction states and the topology it names as priors (their strengths are the
-/// model config's `count_penalty` and `topology_word_prior`), and a crowd beyond
-/// [`local::LOCAL_CONTEXT`] people ranked candidate by candidate in local scenes. `scene` is what `features` were built
-/// from; `hypotheses` are the candidates as ids, `members` as token indices.
+/// model config's `count_penalty` and `topology_word_prior`), `extra` (one value per
+/// candidate, such as the [`appearance`] cue's prior) added to the scores, and a crowd
+/// beyond [`local::LOCAL_CONTEXT`] people ranked candidate by candidate in local scenes.
+/// `scene` is what `features` were built from; the candidates are given as ids and as
+/// token indices.
 ///
 /// # Errors
-/// As [`Ranker::rank`].
+/// As [`Ranker::rank`], and [`RankerError::BadHypothesis`] for an `extra` of the wrong
+/// length.
 pub fn rank_instruction_with(
     model: &GeoEncoder,
     scene: &SceneInput<'_>,
     features: &SceneFeatures,
-    hypotheses: &[Vec<PersonId>],
-    members: &[Vec<usize>],
+    (hypotheses, members): (&[Vec<PersonId>], &[Vec<usize>]),
     instruction: &str,
     text: &TextFeatures,
+    extra: Option<&[f32]>,
 ) -> Result<Ranking> {
     let cfg = model.config();
-    let prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len), cfg.count_penalty);
+    let mut prior = count::count_prior(instruction, hypotheses.iter().map(Vec::len), cfg.count_penalty);
+    if let Some(extra) = extra {
+        if extra.len() != hypotheses.len() {
+            return Err(RankerError::BadHypothesis { index: extra.len().min(hypotheses.len()) });
+        }
+        let p = prior.get_or_insert_with(|| vec![0.0; hypotheses.len()]);
+        p.iter_mut().zip(extra).for_each(|(p, e)| *p += e);
+    }
     let mut ranking = if scene.people.len() > local::LOCAL_CONTEXT {
         local::rank_local(model, scene, text, hypotheses, prior.as_deref())?
     } else {

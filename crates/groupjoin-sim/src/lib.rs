@@ -28,6 +28,7 @@
 //! # Ok::<(), groupjoin_sim::SimError>(())
 //! ```
 
+pub mod appearance;
 pub mod families;
 pub mod formation;
 pub mod language;

@@ -1,0 +1,228 @@
+//! `groupjoin train appearance` and `groupjoin eval appearance`: the offline appearance
+//! cue (issue 15) on simulated grounding scenes whose people wear clothing colours
+//! (`groupjoin-sim::appearance`), rendered by the surround rig and read back from the
+//! frames, never from the simulator's colours.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use groupjoin::eval::grounding::GroundingTally;
+use groupjoin::ranker::appearance::{AppearanceConfig, AppearanceModel, AppearanceSample, train};
+use groupjoin::ranker::{Ranker, TextFeatures};
+use groupjoin::sim::Split;
+use groupjoin::text::TextEncoder;
+use groupjoin_data::appearance::{Seen, rank, samples, seen_scenes};
+use groupjoin_data::ranker::{Labels, encode_all};
+
+use crate::train::{RunArgs, RunDefaults};
+use crate::weights_or;
+
+const APPEARANCE_RUN: RunDefaults = RunDefaults { epochs: 30, batch: 32, lr: 2e-3, run: "runs/appearance" };
+
+fn texts(encoder: &TextEncoder, scenes: &[Seen]) -> anyhow::Result<Vec<TextFeatures>> {
+    Ok(encode_all(encoder, &scenes.iter().map(|s| s.sim.scene.instruction.clone()).collect::<Vec<_>>())?)
+}
+
+/// The share of scenes whose gate is right and, when the instruction refers, whose
+/// people above one half are exactly the described ones.
+fn exact_reads(model: &AppearanceModel, samples: &[AppearanceSample]) -> groupjoin::ranker::Result<f64> {
+    let mut right = 0usize;
+    for s in samples {
+        let cue = model.read(&s.embedding, &s.colours)?;
+        let gate_ok = (cue.gate > 0.5) == s.refers;
+        let people_ok =
+            !s.refers || cue.matches.iter().zip(&s.described).all(|(m, &d)| m.is_none_or(|p| (p > 0.5) == d));
+        right += usize::from(gate_ok && people_ok);
+    }
+    Ok(right as f64 / samples.len().max(1) as f64)
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct TrainAppearanceArgs {
+    /// Training scenes (half of them name the target by its clothing).
+    #[arg(long, default_value_t = 4000)]
+    count: usize,
+    /// Seed of the training scenes (the broad generator's in-distribution split).
+    #[arg(long, default_value_t = 11)]
+    seed: u64,
+    /// Seed of the validation scenes scored after every epoch.
+    #[arg(long, default_value_t = 12)]
+    val_seed: u64,
+    /// Validation scenes.
+    #[arg(long, default_value_t = 400)]
+    val_count: usize,
+    /// Seed of the initialisation and the shuffles.
+    #[arg(long, default_value_t = 7)]
+    train_seed: u64,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// `train appearance`: renders the scenes, trains, writes config.json and
+/// model.safetensors to --out [default: WEIGHTS/appearance].
+pub(crate) fn train_appearance(args: &TrainAppearanceArgs) -> anyhow::Result<ExitCode> {
+    let t0 = std::time::Instant::now();
+    let encoder = TextEncoder::from_dir(args.run.text())?;
+    let split = Split::InDistribution;
+    let train_scenes = seen_scenes(split, args.seed, args.count, |i| i % 2 == 0)?;
+    let val_scenes = seen_scenes(split, args.val_seed, args.val_count, |i| i % 2 == 0)?;
+    let train_set = samples(&train_scenes, &texts(&encoder, &train_scenes)?);
+    let val_set = samples(&val_scenes, &texts(&encoder, &val_scenes)?);
+    eprintln!(
+        "rendered and encoded {} + {} scenes in {:.1} s",
+        train_set.len(),
+        val_set.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let cfg = AppearanceConfig::default();
+    let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
+    let opts = args.run.options(args.train_seed, &APPEARANCE_RUN);
+    let (_, history) = train(&cfg, &mut varmap, &train_set, &opts, |model, _| exact_reads(model, &val_set))?;
+    let out = weights_or(args.run.out.as_deref(), "appearance");
+    groupjoin_nn::dir::save(&out, &cfg, &varmap)?;
+    AppearanceModel::from_dir(&out)?;
+    crate::train::report(&history, t0, "validation exact reads", &out);
+    Ok(ExitCode::SUCCESS)
+}
+
+#[derive(clap::Args, Debug)]
+pub(crate) struct EvalAppearanceArgs {
+    /// Seed of the test scenes.
+    #[arg(long, default_value_t = 13)]
+    seed: u64,
+    /// Test scenes.
+    #[arg(long, default_value_t = 1000)]
+    count: usize,
+    /// The shifted split (held-out templates, colour names, formation families, harsher
+    /// lighting), never used for training or model selection.
+    #[arg(long)]
+    shifted: bool,
+    /// Score with these fusion weights instead of the model's own (a comma list: the
+    /// selection of `fusion_weight` on validation scenes).
+    #[arg(long, value_delimiter = ',')]
+    fusion_weights: Vec<f32>,
+    /// The appearance model [default: WEIGHTS/appearance].
+    #[arg(long)]
+    appearance: Option<PathBuf>,
+    /// The ranker [default: WEIGHTS/ranker].
+    #[arg(long)]
+    ranker: Option<PathBuf>,
+    /// The text encoder [default: WEIGHTS/text-encoder].
+    #[arg(long)]
+    text: Option<PathBuf>,
+}
+
+/// The tallies of one evaluation: the geometry-only ranker and the fused one, per fusion
+/// weight, on the appearance instructions and on the geometric ones.
+struct Tallies {
+    geometry: GroundingTally,
+    fused: Vec<GroundingTally>,
+    /// The first fusion weight's, by whether a basic colour word names the colour.
+    by_word: [GroundingTally; 2],
+    gate_right: usize,
+    seen: usize,
+    people: usize,
+}
+
+impl Tallies {
+    fn new(weights: usize) -> Self {
+        Self {
+            geometry: GroundingTally::default(),
+            fused: vec![GroundingTally::default(); weights],
+            by_word: Default::default(),
+            gate_right: 0,
+            seen: 0,
+            people: 0,
+        }
+    }
+
+    fn add(
+        &mut self,
+        s: &Seen,
+        text: &TextFeatures,
+        models: (&Ranker, &AppearanceModel, &Labels<'_>),
+        weights: &[f32],
+    ) -> anyhow::Result<()> {
+        let (ranker, appearance, labels) = models;
+        let truth = s.sim.scene.truth.as_ref().expect("simulated scenes have truth");
+        let r = rank(s, text, (ranker.model(), appearance, labels), weights)?;
+        let c = &r.prepared.candidates;
+        let tally = |t: &mut GroundingTally, k: &groupjoin::ranker::Ranking| {
+            t.add(&c[k.best], &truth.group, c, Some((k.topology, truth.topology)));
+        };
+        tally(&mut self.geometry, &r.geometry);
+        self.fused.iter_mut().zip(&r.fused).for_each(|(t, k)| tally(t, k));
+        if let (Some(basic), Some(k)) = (s.basic_colour_word(), r.fused.first()) {
+            tally(&mut self.by_word[usize::from(basic)], k);
+        }
+        self.gate_right += usize::from((r.gate > 0.5) == s.refers);
+        self.seen += r.seen.0;
+        self.people += r.seen.1;
+        Ok(())
+    }
+
+    fn print(&self, what: &str, weights: &[f32]) {
+        let row = |name: &str, t: &GroundingTally| {
+            let (p, r, f) = t.prf();
+            let topo = t.topology_accuracy().unwrap_or(f64::NAN) * 100.0;
+            println!(
+                "| {what} | {name} | {} | {p:.3} | {r:.3} | {f:.3} | {:.1} % | {topo:.1} % |",
+                t.scenes,
+                100.0 * t.exact_rate()
+            );
+        };
+        row("geometry only (the ranker)", &self.geometry);
+        for (w, t) in weights.iter().zip(&self.fused) {
+            row(&format!("ranker + appearance, fusion weight {w}"), t);
+        }
+        for (k, t) in self.by_word.iter().enumerate().filter(|(_, t)| t.scenes > 0) {
+            let word = if k == 1 {
+                "a basic colour word (\"red\", \"royal blue\")"
+            } else {
+                "another word (\"scarlet\", \"cobalt\")"
+            };
+            row(&format!("ranker + appearance, fusion weight {}, the colour named by {word}", weights[0]), t);
+        }
+        let n = self.geometry.scenes.max(1) as f64;
+        println!(
+            "| {what} | gate right {:.1} %, colours read for {:.1} % of people | | | | | | |",
+            100.0 * self.gate_right as f64 / n,
+            100.0 * self.seen as f64 / self.people.max(1) as f64
+        );
+    }
+}
+
+/// `eval appearance`: the same scenes with an appearance instruction and with their
+/// geometric one, ranked by the geometry alone and with the appearance cue fused.
+pub(crate) fn eval_appearance(args: &EvalAppearanceArgs) -> anyhow::Result<ExitCode> {
+    let encoder = TextEncoder::from_dir(weights_or(args.text.as_deref(), "text-encoder"))?;
+    let ranker = Ranker::from_dir(weights_or(args.ranker.as_deref(), "ranker"))?;
+    let appearance = AppearanceModel::from_dir(weights_or(args.appearance.as_deref(), "appearance"))?;
+    let weights = if args.fusion_weights.is_empty() {
+        vec![appearance.config().fusion_weight]
+    } else {
+        args.fusion_weights.clone()
+    };
+    let split = if args.shifted { Split::Shifted } else { Split::InDistribution };
+    let labels = Labels::new(&encoder);
+    println!(
+        "Appearance grounding, {split:?} split, {} scenes of seed {} (surround rig, colours read from the frames):\n",
+        args.count, args.seed
+    );
+    println!(
+        "| instructions | ranking | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|---|"
+    );
+    for (what, refers) in [("by clothing colour", true), ("geometric (the scene's own)", false)] {
+        let scenes = seen_scenes(split, args.seed, args.count, |_| refers)?;
+        let encoded = texts(&encoder, &scenes)?;
+        let mut tallies = Tallies::new(weights.len());
+        let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, "scenes ranked");
+        for (s, t) in scenes.iter().zip(&encoded) {
+            tallies.add(s, t, (&ranker, &appearance, &labels), &weights)?;
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        tallies.print(what, &weights);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,127 @@
+//! Inputs of the offline appearance cue (issue 15; `groupjoin_ranker::appearance`):
+//! simulated grounding scenes whose people wear clothing colours
+//! ([`groupjoin_sim::appearance::dress`]), rendered by the surround rig and read back from
+//! the frames ([`groupjoin_sim::appearance::observe`]), never from the simulator's
+//! colours; the training samples; and one scene ranked by the geometry alone and with
+//! the cue fused, as `groupjoin eval appearance` and the shipped weights' test score it.
+
+use groupjoin_ranker::appearance::{AppearanceModel, AppearanceSample};
+use groupjoin_ranker::{GeoEncoder, Ranking, TextFeatures};
+use groupjoin_sim::appearance::{Lighting, Rig, dress, observe};
+use groupjoin_sim::{SimParams, Simulated, Split};
+use rand::SeedableRng;
+
+use crate::Result;
+use crate::ranker::{Labels, Prepared, grounding_scenes_with};
+
+/// A grounding scene dressed and seen by the rig.
+#[derive(Debug, Clone)]
+pub struct Seen {
+    /// The scene; its instruction names the target by colour when `refers`.
+    pub sim: Simulated,
+    /// Per person, in the scene's order, the colour read from the frames.
+    pub colours: Vec<Option<[f32; 3]>>,
+    /// The instruction names the target by its clothing.
+    pub refers: bool,
+    /// The target's colour, when the instruction names it.
+    pub colour: Option<groupjoin_sim::appearance::Colour>,
+}
+
+impl Seen {
+    /// Whether the instruction names the colour with a basic colour word (one of the
+    /// palette's plain names: "red", "royal blue", "jet black") rather than another
+    /// ("scarlet", "cobalt"); `None` when it names no colour or typing slips hide the name.
+    pub fn basic_colour_word(&self) -> Option<bool> {
+        let colour = self.colour?;
+        let text = self.sim.scene.instruction.to_lowercase();
+        let mut names: Vec<&str> = colour.names.iter().chain(colour.shifted_names).copied().collect();
+        names.sort_by_key(|n| std::cmp::Reverse(n.len()));
+        let used = names.into_iter().find(|n| text.contains(n))?;
+        let basic = groupjoin_sim::appearance::PALETTE.iter().map(|c| c.name);
+        Some(basic.into_iter().any(|b| used.split([' ', '-']).any(|w| w == b)))
+    }
+}
+
+/// The broad generator's grounding scenes `0..count` of `seed` on `split`, each dressed
+/// and lit on its own random stream (so any scene can be regenerated alone); scene `i`'s
+/// instruction names the target by colour when `refers(i)`, else it keeps its geometric
+/// one.
+///
+/// # Errors
+/// The simulator's, and the renderer's as [`crate::DataError::Geometry`].
+pub fn seen_scenes(split: Split, seed: u64, count: usize, refers: impl Fn(usize) -> bool) -> Result<Vec<Seen>> {
+    let sims = grounding_scenes_with(&SimParams::broad_grounding(split), seed, count, "appearance_")?;
+    let rig = Rig::default();
+    let mut out = Vec::with_capacity(sims.len());
+    for (i, mut sim) in sims.into_iter().enumerate() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xA991_EA2A);
+        rng.set_stream(i as u64);
+        let refers = refers(i);
+        let dressed = dress(&mut rng, &sim, split, refers);
+        if let Some(text) = dressed.instruction {
+            sim.scene.instruction = text;
+        }
+        let colours = observe(&sim.scene, &dressed.colours, &Lighting::random(&mut rng, split), &rig)?;
+        out.push(Seen { sim, colours, refers, colour: dressed.colour });
+    }
+    Ok(out)
+}
+
+/// Training samples: each scene's sentence embedding (`texts`, in order), its colours,
+/// and who the instruction describes (the target's members, when it refers).
+pub fn samples(scenes: &[Seen], texts: &[TextFeatures]) -> Vec<AppearanceSample> {
+    scenes
+        .iter()
+        .zip(texts)
+        .map(|(s, t)| {
+            let target = &s.sim.groups[0].members;
+            let described = s.sim.scene.people.iter().map(|p| s.refers && target.contains(&p.id)).collect();
+            AppearanceSample { embedding: t.embedding.clone(), colours: s.colours.clone(), refers: s.refers, described }
+        })
+        .collect()
+}
+
+/// One scene ranked as the pipeline ranks it, by the geometry alone and with the
+/// appearance cue's prior at each fusion weight.
+#[derive(Debug, Clone)]
+pub struct Ranked {
+    /// The scene's people and candidates (spectral, single-linkage and chains).
+    pub prepared: Prepared,
+    /// The GeoEncoder's ranking.
+    pub geometry: Ranking,
+    /// With the cue's prior, one per fusion weight.
+    pub fused: Vec<Ranking>,
+    /// The cue's gate: the probability that the instruction names people by appearance.
+    pub gate: f32,
+    /// People whose colour was read, and people in all.
+    pub seen: (usize, usize),
+}
+
+/// Ranks `s` (its instruction encoded as `text`) with `ranker`, then with `appearance`'s
+/// prior at each of `weights`.
+///
+/// # Errors
+/// The ranker's and the appearance model's.
+pub fn rank(
+    s: &Seen,
+    text: &TextFeatures,
+    (ranker, appearance, labels): (&GeoEncoder, &AppearanceModel, &Labels<'_>),
+    weights: &[f32],
+) -> Result<Ranked> {
+    let prepared = Prepared::new(&s.sim, labels, ranker.config())?.linked()?;
+    let instruction = &s.sim.scene.instruction;
+    let geometry = prepared.rank_instruction(ranker, instruction, text)?;
+    let by_id = |id: u32| s.sim.scene.people.iter().position(|p| p.id == id).and_then(|k| s.colours[k]);
+    let colours: Vec<Option<[f32; 3]>> = prepared.people.iter().map(|p| by_id(p.id)).collect();
+    let ids: Vec<u32> = prepared.people.iter().map(|p| p.id).collect();
+    let cue = appearance.read(&text.embedding, &colours)?;
+    let fused = weights
+        .iter()
+        .map(|w| {
+            let prior = cue.prior(&ids, &prepared.candidates, *w);
+            prepared.rank_instruction_with_prior(ranker, instruction, text, Some(&prior))
+        })
+        .collect::<groupjoin_ranker::Result<Vec<_>>>()?;
+    let seen = (colours.iter().flatten().count(), colours.len());
+    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen })
+}

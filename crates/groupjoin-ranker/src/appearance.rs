@@ -1,0 +1,370 @@
+//! The offline appearance cue (issue 15): which people an instruction describes by their
+//! clothing ("the two people in red"), from each person's colour in the RGB-D frame
+//! ([`groupjoin_geometry::appearance::person_colour`]), and how much that weighs on each
+//! candidate group. The paper's section "Hypothesis Ranking" lets the SigLIP2 image tower
+//! see what geometry cannot; this small model does that for clothing colours without any
+//! external weights, and late-fuses with the GeoEncoder as a prior on the candidates'
+//! scores, so the geometric ranker and its figures are unchanged where no colour is seen.
+//!
+//! The model reads the instruction's sentence embedding (the frozen MiniLM of
+//! `groupjoin-text`) twice: a **gate**, the probability that the instruction names people
+//! by their appearance at all, and a **query** that is matched against a key of each
+//! person's [`colour_features`], giving the probability that the instruction describes
+//! that person. A candidate's appearance score is the soft Dice overlap of its members
+//! with the described people; its prior is `fusion_weight * gate * dice`.
+//!
+//! Variables, under the names `text.hidden`, `text.out`, `colour.hidden`, `colour.out`:
+//! two small MLPs ([`AppearanceConfig`]). Trained by [`train`] on simulated scenes whose
+//! people the surround rig rendered (`groupjoin train appearance`).
+
+use std::path::Path;
+
+use candle_core::{D, DType, Tensor};
+use candle_nn::{Linear, Module, VarBuilder, VarMap, linear};
+use groupjoin_geometry::PersonId;
+use groupjoin_nn::train::{BatchLoss, EpochRecord, ReseedRules, TrainOptions, fit};
+use serde::{Deserialize, Serialize};
+
+use crate::{RankerError, Result};
+
+/// Length of [`colour_features`].
+pub const COLOUR_FEATURES: usize = 8;
+
+/// Features of a colour (channels in `[0, 1]`) that shading barely moves: the chromaticity
+/// (each channel over the brightest), the brightness, the saturation and the hue on the
+/// unit circle scaled by the saturation (grey has no hue).
+pub fn colour_features(rgb: [f32; 3]) -> [f32; COLOUR_FEATURES] {
+    let [r, g, b] = rgb.map(|c| c.clamp(0.0, 1.0));
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let chroma = max - min;
+    let sat = if max > 1e-4 { chroma / max } else { 0.0 };
+    let hue = if chroma < 1e-4 {
+        0.0
+    } else if max == r {
+        ((g - b) / chroma).rem_euclid(6.0)
+    } else if max == g {
+        (b - r) / chroma + 2.0
+    } else {
+        (r - g) / chroma + 4.0
+    } * std::f32::consts::FRAC_PI_3;
+    let norm = |c: f32| if max > 1e-4 { c / max } else { 0.0 };
+    [norm(r), norm(g), norm(b), max, sat, chroma, sat * hue.cos(), sat * hue.sin()]
+}
+
+fn default_fusion_weight() -> f32 {
+    1.0
+}
+
+/// The model's shape and its fusion strength.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AppearanceConfig {
+    /// Width of the sentence embedding (default `384`).
+    pub text_dim: usize,
+    /// Hidden width of both MLPs (default `64`).
+    pub hidden: usize,
+    /// Width of the query and key (default `16`).
+    pub key_dim: usize,
+    /// How much a perfect appearance match adds to a candidate's score when the gate is
+    /// sure (default `1.0`; the GeoEncoder's scores lie in `[-1, 1]`).
+    #[serde(default = "default_fusion_weight")]
+    pub fusion_weight: f32,
+}
+
+impl Default for AppearanceConfig {
+    fn default() -> Self {
+        Self { text_dim: groupjoin_nn::SENTENCE_DIM, hidden: 64, key_dim: 16, fusion_weight: 1.0 }
+    }
+}
+
+/// The appearance model.
+#[derive(Debug, Clone)]
+pub struct AppearanceModel {
+    cfg: AppearanceConfig,
+    text_hidden: Linear,
+    text_out: Linear,
+    colour_hidden: Linear,
+    colour_out: Linear,
+}
+
+/// What an instruction says about the people of one scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AppearanceCue {
+    /// Probability that the instruction names people by their appearance.
+    pub gate: f32,
+    /// Per person (the order given), the probability that the instruction describes
+    /// them; `None` where no colour was seen.
+    pub matches: Vec<Option<f32>>,
+}
+
+impl AppearanceModel {
+    /// Builds the variables under `vb`.
+    ///
+    /// # Errors
+    /// [`RankerError::AppearanceConfig`] naming a zero width or a negative weight,
+    /// candle's.
+    pub fn new(cfg: &AppearanceConfig, vb: VarBuilder) -> Result<Self> {
+        let bad = [
+            ("text_dim", cfg.text_dim == 0),
+            ("hidden", cfg.hidden == 0),
+            ("key_dim", cfg.key_dim == 0),
+            ("fusion_weight", !(cfg.fusion_weight.is_finite() && cfg.fusion_weight >= 0.0)),
+        ];
+        if let Some((field, _)) = bad.iter().find(|(_, b)| *b) {
+            return Err(RankerError::AppearanceConfig { field });
+        }
+        Ok(Self {
+            cfg: cfg.clone(),
+            text_hidden: linear(cfg.text_dim, cfg.hidden, vb.pp("text.hidden"))?,
+            // The query, the gate's logit and the match logits' bias.
+            text_out: linear(cfg.hidden, cfg.key_dim + 2, vb.pp("text.out"))?,
+            colour_hidden: linear(COLOUR_FEATURES, cfg.hidden, vb.pp("colour.hidden"))?,
+            colour_out: linear(cfg.hidden, cfg.key_dim, vb.pp("colour.out"))?,
+        })
+    }
+
+    /// Loads `config.json` and `model.safetensors` from `dir`.
+    ///
+    /// # Errors
+    /// [`RankerError::Model`] naming the file that is missing or malformed,
+    /// [`RankerError::Candle`] for a weight of the wrong shape.
+    pub fn from_dir(dir: impl AsRef<Path>) -> Result<Self> {
+        let (cfg, vb) = groupjoin_nn::dir::load::<AppearanceConfig>(dir.as_ref())?;
+        Self::new(&cfg, vb)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &AppearanceConfig {
+        &self.cfg
+    }
+
+    /// The logits: the gate's `(B,)` and the matches' `(B, P)`, from sentence
+    /// embeddings `(B, text_dim)` and colour features `(B, P, COLOUR_FEATURES)`.
+    ///
+    /// # Errors
+    /// candle's, for tensors of the wrong shape.
+    pub fn forward(&self, text: &Tensor, colours: &Tensor) -> Result<(Tensor, Tensor)> {
+        let k = self.cfg.key_dim;
+        let t = self.text_out.forward(&self.text_hidden.forward(text)?.relu()?)?;
+        let query = t.narrow(1, 0, k)?;
+        let gate = t.narrow(1, k, 1)?.squeeze(1)?;
+        let bias = t.narrow(1, k + 1, 1)?;
+        let key = self.colour_out.forward(&self.colour_hidden.forward(colours)?.relu()?)?;
+        let scale = 1.0 / (k as f64).sqrt();
+        let matches = (key.broadcast_mul(&query.unsqueeze(1)?)?.sum(D::Minus1)? * scale)?.broadcast_add(&bias)?;
+        Ok((gate, matches))
+    }
+
+    /// What `embedding` (the instruction's sentence embedding) says about people whose
+    /// colours are `colours` (`None` where unseen).
+    ///
+    /// # Errors
+    /// [`RankerError::EmbeddingWidth`] for an embedding of the wrong width, candle's.
+    pub fn read(&self, embedding: &[f32], colours: &[Option<[f32; 3]>]) -> Result<AppearanceCue> {
+        if embedding.len() != self.cfg.text_dim {
+            let (expected, found) = (self.cfg.text_dim, embedding.len());
+            return Err(RankerError::EmbeddingWidth { what: "instruction".to_owned(), expected, found });
+        }
+        let device = groupjoin_nn::device();
+        let text = Tensor::from_slice(embedding, (1, self.cfg.text_dim), &device)?;
+        let feats: Vec<f32> = colours.iter().flat_map(|c| colour_features(c.unwrap_or([0.0; 3]))).collect();
+        let feats = Tensor::from_vec(feats, (1, colours.len(), COLOUR_FEATURES), &device)?;
+        let (gate, matches) = self.forward(&text, &feats)?;
+        let gate = candle_nn::ops::sigmoid(&gate)?.to_vec1::<f32>()?[0];
+        let probs = candle_nn::ops::sigmoid(&matches)?.squeeze(0)?.to_vec1::<f32>()?;
+        let matches = colours.iter().zip(probs).map(|(c, p)| c.map(|_| p)).collect();
+        Ok(AppearanceCue { gate, matches })
+    }
+}
+
+impl AppearanceCue {
+    /// The prior on each hypothesis (member ids) among people `ids` (the cue's order):
+    /// `weight * gate * dice`, where `dice` is the soft Dice overlap of the hypothesis's
+    /// seen members with the people the instruction describes. Zero everywhere when
+    /// nobody's colour was seen.
+    pub fn prior(&self, ids: &[PersonId], hypotheses: &[Vec<PersonId>], weight: f32) -> Vec<f32> {
+        let described: f32 = self.matches.iter().flatten().sum();
+        hypotheses
+            .iter()
+            .map(|h| {
+                let (mut hit, mut seen) = (0.0f32, 0usize);
+                for m in h {
+                    if let Some(Some(p)) = ids.iter().position(|i| i == m).map(|k| self.matches[k]) {
+                        hit += p;
+                        seen += 1;
+                    }
+                }
+                let denom = seen as f32 + described;
+                if denom > 0.0 { weight * self.gate * 2.0 * hit / denom } else { 0.0 }
+            })
+            .collect()
+    }
+}
+
+/// One training scene: the instruction's sentence embedding, each person's observed
+/// colour, whether the instruction names people by appearance, and who it describes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AppearanceSample {
+    /// The sentence embedding.
+    pub embedding: Vec<f32>,
+    /// Per person, the colour seen (`None`: unseen; left out of the loss).
+    pub colours: Vec<Option<[f32; 3]>>,
+    /// The instruction names people by appearance.
+    pub refers: bool,
+    /// Per person, whether the instruction describes them (all false when it does not
+    /// refer).
+    pub described: Vec<bool>,
+}
+
+/// How the model's variables are initialised: every one uniform at candle's spread.
+pub const RESEED: ReseedRules<'static> = ReseedRules { normal: &[], keep: &[] };
+
+/// The batch's tensors: embeddings, features, the gate's targets, the match targets and
+/// their mask (seen people of referring scenes).
+fn batch(samples: &[&AppearanceSample], text_dim: usize) -> Result<[Tensor; 5]> {
+    let device = groupjoin_nn::device();
+    let (b, p) = (samples.len(), samples.iter().map(|s| s.colours.len()).max().unwrap_or(0).max(1));
+    let (mut text, mut feats) = (Vec::with_capacity(b * text_dim), vec![0.0f32; b * p * COLOUR_FEATURES]);
+    let (mut target, mut mask) = (vec![0.0f32; b * p], vec![0.0f32; b * p]);
+    for (i, s) in samples.iter().enumerate() {
+        if s.embedding.len() != text_dim || s.described.len() != s.colours.len() {
+            return Err(RankerError::BadSample { index: i });
+        }
+        text.extend_from_slice(&s.embedding);
+        for (j, c) in s.colours.iter().enumerate() {
+            let Some(c) = c else { continue };
+            let at = (i * p + j) * COLOUR_FEATURES;
+            feats[at..at + COLOUR_FEATURES].copy_from_slice(&colour_features(*c));
+            target[i * p + j] = f32::from(u8::from(s.described[j]));
+            mask[i * p + j] = f32::from(u8::from(s.refers));
+        }
+    }
+    let gate: Vec<f32> = samples.iter().map(|s| f32::from(u8::from(s.refers))).collect();
+    Ok([
+        Tensor::from_vec(text, (b, text_dim), &device)?,
+        Tensor::from_vec(feats, (b, p, COLOUR_FEATURES), &device)?,
+        Tensor::from_vec(gate, b, &device)?,
+        Tensor::from_vec(target, (b, p), &device)?,
+        Tensor::from_vec(mask, (b, p), &device)?,
+    ])
+}
+
+/// Binary cross-entropy of `logits` against `targets`, weighted by `weights`, averaged
+/// over the weights (written with softplus, which has a backward pass).
+fn bce(logits: &Tensor, targets: &Tensor, weights: &Tensor) -> Result<Tensor> {
+    // log(1 + e^x) - t x, stable for large |x|: max(x, 0) + log(1 + e^-|x|) - t x.
+    let softplus = (logits.relu()? + logits.abs()?.neg()?.exp()?.affine(1.0, 1.0)?.log()?)?;
+    let per = (softplus - (targets * logits)?)?;
+    let total = (per * weights)?.sum_all()?;
+    let count = weights.sum_all()?.affine(1.0, 1e-6)?;
+    Ok(total.div(&count)?)
+}
+
+/// The loss of one batch: the gate's cross-entropy plus the matches'.
+///
+/// # Errors
+/// [`RankerError::BadSample`] for a malformed sample, candle's.
+pub fn batch_loss(model: &AppearanceModel, samples: &[&AppearanceSample]) -> Result<(Tensor, f32, f32)> {
+    let [text, feats, gate_t, target, mask] = batch(samples, model.cfg.text_dim)?;
+    let (gate, matches) = model.forward(&text, &feats)?;
+    let gate_loss = bce(&gate, &gate_t, &gate_t.ones_like()?)?;
+    let match_loss = bce(&matches, &target, &mask)?;
+    let total = (&gate_loss + &match_loss)?;
+    Ok((total, gate_loss.to_scalar()?, match_loss.to_scalar()?))
+}
+
+/// Builds an appearance model in `varmap`, seeds it from `opts.seed` and trains it on
+/// `train`, calling `validate` after every epoch; resumes from the newest checkpoint in
+/// `opts.run_dir`.
+///
+/// # Errors
+/// I/O errors on the run directory, tensor errors, and the validation's own.
+pub fn train<V>(
+    cfg: &AppearanceConfig,
+    varmap: &mut VarMap,
+    train: &[AppearanceSample],
+    opts: &TrainOptions,
+    mut validate: V,
+) -> Result<(AppearanceModel, Vec<EpochRecord>)>
+where
+    V: FnMut(&AppearanceModel, usize) -> Result<f64>,
+{
+    let device = groupjoin_nn::device();
+    let model = AppearanceModel::new(cfg, VarBuilder::from_varmap(varmap, DType::F32, &device))?;
+    groupjoin_nn::train::reseed(varmap, opts.seed, RESEED)?;
+    let history = fit(
+        varmap,
+        train.len(),
+        opts,
+        |chunk| {
+            let samples: Vec<&AppearanceSample> = chunk.iter().map(|&i| &train[i]).collect();
+            let (total, gate, matches) = batch_loss(&model, &samples)?;
+            Ok(BatchLoss { total, parts: vec![("gate", gate), ("matches", matches)] })
+        },
+        |epoch| validate(&model, epoch),
+    )?;
+    Ok((model, history))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn tiny() -> AppearanceConfig {
+        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0 }
+    }
+
+    fn sample(rng: &mut rand_chacha::ChaCha8Rng, refers: bool) -> AppearanceSample {
+        let n = rng.random_range(2..6);
+        let colours: Vec<Option<[f32; 3]>> =
+            (0..n).map(|i| (i != 1).then(|| std::array::from_fn(|_| rng.random_range(0.0..1.0)))).collect();
+        let described = (0..n).map(|i| refers && i % 2 == 0).collect();
+        let mut embedding = vec![0.0; 6];
+        embedding[usize::from(refers)] = 1.0;
+        AppearanceSample { embedding, colours, refers, described }
+    }
+
+    #[test]
+    fn every_variable_gets_a_gradient() {
+        let varmap = VarMap::new();
+        let model =
+            AppearanceModel::new(&tiny(), VarBuilder::from_varmap(&varmap, DType::F32, &groupjoin_nn::device()))
+                .unwrap();
+        groupjoin_nn::train::reseed(&varmap, 1, RESEED).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let samples: Vec<AppearanceSample> = (0..6).map(|i| sample(&mut rng, i % 2 == 0)).collect();
+        let refs: Vec<&AppearanceSample> = samples.iter().collect();
+        let (loss, ..) = batch_loss(&model, &refs).unwrap();
+        let grads = loss.backward().unwrap();
+        let vars = varmap.all_vars();
+        assert_eq!(vars.len(), 8);
+        for v in &vars {
+            let g = grads.get(v).expect("every variable has a gradient");
+            let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(norm > 0.0, "zero gradient");
+        }
+    }
+
+    #[test]
+    fn colour_features_ignore_brightness_and_grey_has_no_hue() {
+        let red = colour_features([0.8, 0.1, 0.1]);
+        let dark_red = colour_features([0.4, 0.05, 0.05]);
+        for k in [0, 1, 2, 4, 6, 7] {
+            assert!((red[k] - dark_red[k]).abs() < 1e-5, "feature {k}");
+        }
+        let grey = colour_features([0.5, 0.5, 0.5]);
+        assert_eq!((grey[4], grey[6], grey[7]), (0.0, 0.0, 0.0));
+        assert!(colour_features([0.0; 3]).iter().all(|f| f.is_finite()));
+    }
+
+    #[test]
+    fn the_prior_favours_the_described_group_and_is_zero_without_a_gate() {
+        let cue = AppearanceCue { gate: 1.0, matches: vec![Some(0.95), Some(0.9), Some(0.05), None] };
+        let ids = [10, 11, 12, 13];
+        let prior = cue.prior(&ids, &[vec![10, 11], vec![10, 11, 12], vec![12, 13]], 1.0);
+        assert!(prior[0] > prior[1] && prior[1] > prior[2], "{prior:?}");
+        let quiet = AppearanceCue { gate: 0.0, ..cue };
+        assert!(quiet.prior(&ids, &[vec![10, 11]], 1.0).iter().all(|&p| p == 0.0));
+    }
+}
