@@ -55,6 +55,7 @@ fn bench(c: &mut Criterion) {
 /// The offline appearance cue on the same scene: every person's colour read from a
 /// rendered 320 x 240 frame, then the cue's gate, matches and the prior on every candidate.
 fn appearance(c: &mut Criterion) {
+    use groupjoin::geometry::appearance::{BODY_HEIGHT, BODY_RADIUS};
     use groupjoin::geometry::render::{Cylinder, RenderScene, render_rgbd};
     use groupjoin::geometry::{Camera, Intrinsics, Mount, PlacementParams};
     let dir = groupjoin::default_weights_dir();
@@ -71,7 +72,7 @@ fn appearance(c: &mut Criterion) {
     let cylinders = people
         .iter()
         .enumerate()
-        .map(|(i, p)| Cylinder { center: p.position, radius: 0.22, height: 1.7, color: palette[i % 4] })
+        .map(|(i, p)| Cylinder { center: p.position, radius: BODY_RADIUS, height: BODY_HEIGHT, color: palette[i % 4] })
         .collect();
     let world = RenderScene { cylinders, walls: vec![], floor_color: [150; 3], sky_color: [200; 3], max_range: 20.0 };
     let frame = render_rgbd(&world, &camera, &obs.robot, 0.001).unwrap();

@@ -153,11 +153,13 @@ impl Observation {
         people
             .iter()
             .map(|p| {
-                let axis = Point3::new(p.position.x, p.position.y, 1.0);
-                let axis = camera.project_world_point(&self.robot, &axis)?.depth;
-                let bbox = match boxes.get(&p.id) {
-                    Some(b) => **b,
-                    None => body_box(camera, &self.robot, p.position)?.0,
+                // A tracked person's box and axis depth come from one projection of the body.
+                let (bbox, axis) = match boxes.get(&p.id) {
+                    Some(b) => {
+                        let axis = Point3::new(p.position.x, p.position.y, 1.0);
+                        (**b, camera.project_world_point(&self.robot, &axis)?.depth)
+                    }
+                    None => body_box(camera, &self.robot, p.position)?,
                 };
                 person_colour(rgb, depth, &bbox, Some(axis), &params)
             })

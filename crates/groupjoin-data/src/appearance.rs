@@ -37,8 +37,8 @@ impl Seen {
         let mut names: Vec<&str> = colour.names.iter().chain(colour.shifted_names).copied().collect();
         names.sort_by_key(|n| std::cmp::Reverse(n.len()));
         let used = names.into_iter().find(|n| text.contains(n))?;
-        let basic = groupjoin_sim::appearance::PALETTE.iter().map(|c| c.name);
-        Some(basic.into_iter().any(|b| used.split([' ', '-']).any(|w| w == b)))
+        let basic = |word: &str| groupjoin_sim::appearance::PALETTE.iter().any(|c| c.name == word);
+        Some(used.split([' ', '-']).any(basic))
     }
 }
 

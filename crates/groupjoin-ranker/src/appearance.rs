@@ -184,15 +184,16 @@ impl AppearanceCue {
     /// nobody's colour was seen.
     pub fn prior(&self, ids: &[PersonId], hypotheses: &[Vec<PersonId>], weight: f32) -> Vec<f32> {
         let described: f32 = self.matches.iter().flatten().sum();
+        // Looked up by id once per member: a crowd has hundreds of people and candidates.
+        let seen_match: std::collections::HashMap<PersonId, f32> =
+            ids.iter().zip(&self.matches).filter_map(|(&id, m)| Some((id, (*m)?))).collect();
         hypotheses
             .iter()
             .map(|h| {
                 let (mut hit, mut seen) = (0.0f32, 0usize);
-                for m in h {
-                    if let Some(Some(p)) = ids.iter().position(|i| i == m).map(|k| self.matches[k]) {
-                        hit += p;
-                        seen += 1;
-                    }
+                for p in h.iter().filter_map(|m| seen_match.get(m)) {
+                    hit += p;
+                    seen += 1;
                 }
                 let denom = seen as f32 + described;
                 if denom > 0.0 { weight * self.gate * 2.0 * hit / denom } else { 0.0 }
