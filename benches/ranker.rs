@@ -82,7 +82,9 @@ fn appearance(c: &mut Criterion) {
         placement: PlacementParams::default(),
         rgb: Some(frame.rgb),
     });
-    let embedding = text.embed("Join the people in red.").unwrap();
+    let instruction = "Join the people in scarlet.";
+    let embedding = text.embed(instruction).unwrap();
+    let lexicon = groupjoin::text::colours::ColourLexicon::shared();
     let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
     let seen = obs.colours(&people);
     let mut group = c.benchmark_group("appearance");
@@ -90,9 +92,16 @@ fn appearance(c: &mut Criterion) {
         format!("read the colours of 20 people ({} seen) from a 320x240 frame", seen.iter().flatten().count()),
         |b| b.iter(|| obs.colours(black_box(&people))),
     );
+    group.bench_function("the colour an instruction names, by the xkcd table", |b| {
+        b.iter(|| groupjoin::ranker::appearance::named_colour(lexicon, black_box(instruction)))
+    });
+    group.bench_function("a typing slip in the colour word", |b| {
+        b.iter(|| groupjoin::ranker::appearance::named_colour(lexicon, black_box("Join the people in scralet.")))
+    });
+    let named = groupjoin::ranker::appearance::named_colour(lexicon, instruction);
     group.bench_function(format!("gate, matches and the prior on {} candidates", cands.len()), |b| {
         b.iter(|| {
-            let cue = model.read(black_box(&embedding), &seen).unwrap();
+            let cue = model.read(black_box(&embedding), named, &seen).unwrap();
             cue.prior(&ids, &cands, model.config().fusion_weight)
         })
     });

@@ -206,7 +206,7 @@ impl Pipeline {
         // scene's middle, so where the robot happens to face does not change the group; a
         // count the instruction states weighs on the candidates' sizes.
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
-        let extra = self.appearance_prior(observation, &people, &instruction.embedding, &candidates)?;
+        let extra = self.appearance_prior(observation, &people, (text, &instruction.embedding), &candidates)?;
         let ranking =
             self.ranker.rank_instruction_with_prior(&scene, text, &instruction, &candidates, extra.as_deref())?;
         // The ranker's own pick first (its topology head speaks for it), then the rest.
@@ -271,7 +271,7 @@ impl Pipeline {
         &self,
         observation: &Observation,
         people: &[Person],
-        embedding: &[f32],
+        (text, embedding): (&str, &[f32]),
         candidates: &[Vec<PersonId>],
     ) -> Result<Option<Vec<f32>>> {
         let Some(model) = &self.appearance else { return Ok(None) };
@@ -279,7 +279,8 @@ impl Pipeline {
         if colours.iter().all(Option::is_none) {
             return Ok(None);
         }
-        let cue = model.read(embedding, &colours)?;
+        let named = groupjoin_ranker::appearance::named_colour(groupjoin_text::colours::ColourLexicon::shared(), text);
+        let cue = model.read(embedding, named, &colours)?;
         let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
         Ok(Some(cue.prior(&ids, candidates, model.config().fusion_weight)))
     }

@@ -3,8 +3,9 @@
 //! the first 60 in-distribution broad grounding scenes of seed 13, dressed and named by
 //! the target's clothing colour (`groupjoin_data::appearance::seen_scenes`' streams), the
 //! robot turned to the target, its one forward camera rendered, every person tracked and
-//! their colour read from the frame. The same scenes with their geometric instructions
-//! ground the same groups with the cue as without it.
+//! their colour read from the frame; and the first 60 of the shifted split's (held-out
+//! templates and colour names, harsher light). The same in-distribution scenes with
+//! their geometric instructions ground the same groups with the cue as without it.
 
 use groupjoin::geometry::render::render_rgbd;
 use groupjoin::geometry::{PlacementParams, Pose2};
@@ -15,22 +16,23 @@ use groupjoin_sim::appearance::{Lighting, Rig, dress, world};
 use groupjoin_sim::{SimParams, Split, detailed_at};
 use rand::SeedableRng;
 
-/// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed set by clothing
-/// colour, with the cue and without it.
-const RECORDED: (f64, f64) = (0.9551, 0.6400);
+/// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed sets by clothing
+/// colour, with the cue and without it, in distribution and on the shifted split.
+const RECORDED: [(Split, (f64, f64)); 2] =
+    [(Split::InDistribution, (0.9587, 0.6400)), (Split::Shifted, (0.9296, 0.6386))];
 
 /// The fixed set's observations: (observation, colour instruction, geometric instruction,
 /// truth).
-fn fixed_set() -> Vec<(Observation, String, String, Vec<u32>)> {
-    let params = SimParams::broad_grounding(Split::InDistribution);
+fn fixed_set(split: Split) -> Vec<(Observation, String, String, Vec<u32>)> {
+    let params = SimParams::broad_grounding(split);
     let camera = Rig { cameras: 1, width: 320, height: 240, ..Rig::default() }.cameras().unwrap()[0];
     (0..60)
         .map(|i| {
             let mut sim = detailed_at(13, i, "appearance_", &params).unwrap();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13 ^ 0xA991_EA2A);
             rng.set_stream(i as u64);
-            let dressed = dress(&mut rng, &sim, Split::InDistribution, true);
-            let lighting = Lighting::random(&mut rng, Split::InDistribution);
+            let dressed = dress(&mut rng, &sim, split, true);
+            let lighting = Lighting::random(&mut rng, split);
             let truth = sim.scene.truth.clone().unwrap().group;
             let members: Vec<_> = sim.scene.people.iter().filter(|p| truth.contains(&p.id)).collect();
             let n = members.len() as f64;
@@ -69,12 +71,18 @@ fn shipped_appearance_cue_reproduces_its_recorded_figures() {
     let dir = groupjoin::default_weights_dir();
     let with = Pipeline::from_dir(&dir).unwrap();
     let without = Pipeline::from_dir(&dir).unwrap().with_appearance(None);
-    let set = fixed_set();
-    let (fused, _) = f1(&with, &set, true);
-    let (geometry, _) = f1(&without, &set, true);
-    eprintln!("by clothing colour: F1 {fused:.4} with the cue, {geometry:.4} without");
-    assert!((fused - RECORDED.0).abs() < 1e-3 && (geometry - RECORDED.1).abs() < 1e-3, "recorded {RECORDED:?}");
-    assert!(fused > geometry + 0.1);
+    let mut failed = Vec::new();
+    for (split, recorded) in RECORDED {
+        let set = fixed_set(split);
+        let (fused, _) = f1(&with, &set, true);
+        let (geometry, _) = f1(&without, &set, true);
+        eprintln!("{split:?}, by clothing colour: F1 {fused:.4} with the cue, {geometry:.4} without");
+        if (fused - recorded.0).abs() >= 1e-3 || (geometry - recorded.1).abs() >= 1e-3 || fused < geometry + 0.1 {
+            failed.push((split, fused, geometry));
+        }
+    }
+    assert!(failed.is_empty(), "recorded {RECORDED:?}, measured {failed:?}");
+    let set = fixed_set(Split::InDistribution);
     let (_, with_groups) = f1(&with, &set, false);
     let (_, without_groups) = f1(&without, &set, false);
     let same = with_groups.iter().zip(&without_groups).filter(|(a, b)| a == b).count();

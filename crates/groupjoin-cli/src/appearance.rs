@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use groupjoin::eval::grounding::GroundingTally;
-use groupjoin::ranker::appearance::{AppearanceConfig, AppearanceModel, AppearanceSample, train};
+use groupjoin::ranker::appearance::{AppearanceConfig, AppearanceModel, AppearanceSample, drop_named, train};
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Split;
 use groupjoin::text::TextEncoder;
@@ -28,7 +28,7 @@ fn texts(encoder: &TextEncoder, scenes: &[Seen]) -> anyhow::Result<Vec<TextFeatu
 fn exact_reads(model: &AppearanceModel, samples: &[AppearanceSample]) -> groupjoin::ranker::Result<f64> {
     let mut right = 0usize;
     for s in samples {
-        let cue = model.read(&s.embedding, &s.colours)?;
+        let cue = model.read(&s.embedding, s.named, &s.colours)?;
         let gate_ok = (cue.gate > 0.5) == s.refers;
         let people_ok =
             !s.refers || cue.matches.iter().zip(&s.described).all(|(m, &d)| m.is_none_or(|p| (p > 0.5) == d));
@@ -54,6 +54,14 @@ pub(crate) struct TrainAppearanceArgs {
     /// Seed of the initialisation and the shuffles.
     #[arg(long, default_value_t = 7)]
     train_seed: u64,
+    /// Read the colour the instruction names by the xkcd colour-name table
+    /// (`--named-colour false`: the sentence embedding alone, the first model's shape).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    named_colour: bool,
+    /// Share of training scenes whose named colour is withheld, so that the sentence
+    /// embedding's own query keeps learning (for names the table lacks).
+    #[arg(long, default_value_t = 0.2)]
+    named_dropout: f64,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -66,7 +74,8 @@ pub(crate) fn train_appearance(args: &TrainAppearanceArgs) -> anyhow::Result<Exi
     let split = Split::InDistribution;
     let train_scenes = seen_scenes(split, args.seed, args.count, |i| i % 2 == 0)?;
     let val_scenes = seen_scenes(split, args.val_seed, args.val_count, |i| i % 2 == 0)?;
-    let train_set = samples(&train_scenes, &texts(&encoder, &train_scenes)?);
+    let mut train_set = samples(&train_scenes, &texts(&encoder, &train_scenes)?);
+    drop_named(&mut train_set, args.named_dropout, args.train_seed);
     let val_set = samples(&val_scenes, &texts(&encoder, &val_scenes)?);
     eprintln!(
         "rendered and encoded {} + {} scenes in {:.1} s",
@@ -74,7 +83,7 @@ pub(crate) fn train_appearance(args: &TrainAppearanceArgs) -> anyhow::Result<Exi
         val_set.len(),
         t0.elapsed().as_secs_f64()
     );
-    let cfg = AppearanceConfig::default();
+    let cfg = AppearanceConfig { named_colour: args.named_colour, ..AppearanceConfig::default() };
     let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
     let opts = args.run.options(args.train_seed, &APPEARANCE_RUN);
     let (_, history) = train(&cfg, &mut varmap, &train_set, &opts, |model, _| exact_reads(model, &val_set))?;
@@ -120,6 +129,8 @@ struct Tallies {
     /// The first fusion weight's, by whether a basic colour word names the colour.
     by_word: [GroundingTally; 2],
     gate_right: usize,
+    /// Scenes whose instruction the colour-name table found a colour word in.
+    named: usize,
     seen: usize,
     people: usize,
 }
@@ -131,6 +142,7 @@ impl Tallies {
             fused: vec![GroundingTally::default(); weights],
             by_word: Default::default(),
             gate_right: 0,
+            named: 0,
             seen: 0,
             people: 0,
         }
@@ -156,6 +168,7 @@ impl Tallies {
             tally(&mut self.by_word[usize::from(basic)], k);
         }
         self.gate_right += usize::from((r.gate > 0.5) == s.refers);
+        self.named += usize::from(r.named);
         self.seen += r.seen.0;
         self.people += r.seen.1;
         Ok(())
@@ -185,8 +198,9 @@ impl Tallies {
         }
         let n = self.geometry.scenes.max(1) as f64;
         println!(
-            "| {what} | gate right {:.1} %, colours read for {:.1} % of people | | | | | | |",
+            "| {what} | gate right {:.1} %, a colour word found in {:.1} %, colours read for {:.1} % of people | | | | | | |",
             100.0 * self.gate_right as f64 / n,
+            100.0 * self.named as f64 / n,
             100.0 * self.seen as f64 / self.people.max(1) as f64
         );
     }

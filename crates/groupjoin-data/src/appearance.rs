@@ -5,10 +5,11 @@
 //! colours; the training samples; and one scene ranked by the geometry alone and with
 //! the cue fused, as `groupjoin eval appearance` and the shipped weights' test score it.
 
-use groupjoin_ranker::appearance::{AppearanceModel, AppearanceSample};
+use groupjoin_ranker::appearance::{AppearanceModel, AppearanceSample, named_colour};
 use groupjoin_ranker::{GeoEncoder, Ranking, TextFeatures};
 use groupjoin_sim::appearance::{Lighting, Rig, dress, observe};
 use groupjoin_sim::{SimParams, Simulated, Split};
+use groupjoin_text::colours::ColourLexicon;
 use rand::SeedableRng;
 
 use crate::Result;
@@ -67,8 +68,9 @@ pub fn seen_scenes(split: Split, seed: u64, count: usize, refers: impl Fn(usize)
     Ok(out)
 }
 
-/// Training samples: each scene's sentence embedding (`texts`, in order), its colours,
-/// and who the instruction describes (the target's members, when it refers).
+/// Training samples: each scene's sentence embedding (`texts`, in order), the colour its
+/// instruction names by the xkcd colour-name table, its colours, and who the instruction
+/// describes (the target's members, when it refers).
 pub fn samples(scenes: &[Seen], texts: &[TextFeatures]) -> Vec<AppearanceSample> {
     scenes
         .iter()
@@ -76,7 +78,9 @@ pub fn samples(scenes: &[Seen], texts: &[TextFeatures]) -> Vec<AppearanceSample>
         .map(|(s, t)| {
             let target = &s.sim.groups[0].members;
             let described = s.sim.scene.people.iter().map(|p| s.refers && target.contains(&p.id)).collect();
-            AppearanceSample { embedding: t.embedding.clone(), colours: s.colours.clone(), refers: s.refers, described }
+            let named = named_colour(ColourLexicon::shared(), &s.sim.scene.instruction);
+            let (embedding, colours) = (t.embedding.clone(), s.colours.clone());
+            AppearanceSample { embedding, named, colours, refers: s.refers, described }
         })
         .collect()
 }
@@ -95,6 +99,8 @@ pub struct Ranked {
     pub gate: f32,
     /// People whose colour was read, and people in all.
     pub seen: (usize, usize),
+    /// Whether the colour-name table found a colour word in the instruction.
+    pub named: bool,
 }
 
 /// Ranks `s` (its instruction encoded as `text`) with `ranker`, then with `appearance`'s
@@ -114,7 +120,8 @@ pub fn rank(
     let by_id = |id: u32| s.sim.scene.people.iter().position(|p| p.id == id).and_then(|k| s.colours[k]);
     let colours: Vec<Option<[f32; 3]>> = prepared.people.iter().map(|p| by_id(p.id)).collect();
     let ids: Vec<u32> = prepared.people.iter().map(|p| p.id).collect();
-    let cue = appearance.read(&text.embedding, &colours)?;
+    let named = named_colour(ColourLexicon::shared(), instruction);
+    let cue = appearance.read(&text.embedding, named, &colours)?;
     let fused = weights
         .iter()
         .map(|w| {
@@ -123,5 +130,5 @@ pub fn rank(
         })
         .collect::<groupjoin_ranker::Result<Vec<_>>>()?;
     let seen = (colours.iter().flatten().count(), colours.len());
-    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen })
+    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen, named: named.is_some() })
 }

@@ -13,6 +13,15 @@
 //! that person. A candidate's appearance score is the soft Dice overlap of its members
 //! with the described people; its prior is `fusion_weight * gate * dice`.
 //!
+//! With [`AppearanceConfig::named_colour`], the instruction's colour word is also looked
+//! up in a colour-name table ([`groupjoin_text::colours`]); where it is found, its RGB is
+//! keyed like a person's colour and each person's match falls with their key's squared
+//! distance from it, in place of the sentence embedding's query. The sentence embedding
+//! still sets the gate (which also sees whether a colour word was found) and the match
+//! bias. A sentence encoder does not know what an unseen colour name looks like; a table
+//! does, and a distance in the key space carries over to colours the training language
+//! never named.
+//!
 //! Variables, under the names `text.hidden`, `text.out`, `colour.hidden`, `colour.out`:
 //! two small MLPs ([`AppearanceConfig`]). Trained by [`train`] on simulated scenes whose
 //! people the surround rig rendered (`groupjoin train appearance`).
@@ -69,11 +78,16 @@ pub struct AppearanceConfig {
     /// sure (default `1.0`; the GeoEncoder's scores lie in `[-1, 1]`).
     #[serde(default = "default_fusion_weight")]
     pub fusion_weight: f32,
+    /// Whether the model reads the colour a colour-name table gives for the instruction
+    /// (default `false`, the first shipped model's shape; `text.hidden` then takes one
+    /// more input, whether a colour word was found).
+    #[serde(default)]
+    pub named_colour: bool,
 }
 
 impl Default for AppearanceConfig {
     fn default() -> Self {
-        Self { text_dim: groupjoin_nn::SENTENCE_DIM, hidden: 64, key_dim: 16, fusion_weight: 1.0 }
+        Self { text_dim: groupjoin_nn::SENTENCE_DIM, hidden: 64, key_dim: 16, fusion_weight: 1.0, named_colour: false }
     }
 }
 
@@ -115,7 +129,7 @@ impl AppearanceModel {
         }
         Ok(Self {
             cfg: cfg.clone(),
-            text_hidden: linear(cfg.text_dim, cfg.hidden, vb.pp("text.hidden"))?,
+            text_hidden: linear(cfg.text_dim + usize::from(cfg.named_colour), cfg.hidden, vb.pp("text.hidden"))?,
             // The query, the gate's logit and the match logits' bias.
             text_out: linear(cfg.hidden, cfg.key_dim + 2, vb.pp("text.out"))?,
             colour_hidden: linear(COLOUR_FEATURES, cfg.hidden, vb.pp("colour.hidden"))?,
@@ -139,28 +153,64 @@ impl AppearanceModel {
     }
 
     /// The logits: the gate's `(B,)` and the matches' `(B, P)`, from sentence
-    /// embeddings `(B, text_dim)` and colour features `(B, P, COLOUR_FEATURES)`.
+    /// embeddings `(B, text_dim)`, colour features `(B, P, COLOUR_FEATURES)` and, with
+    /// [`AppearanceConfig::named_colour`], the named colours' features
+    /// `(B, COLOUR_FEATURES)` with `(B, 1)` flags, 1 where a colour was named.
     ///
     /// # Errors
-    /// candle's, for tensors of the wrong shape.
-    pub fn forward(&self, text: &Tensor, colours: &Tensor) -> Result<(Tensor, Tensor)> {
+    /// candle's, for tensors of the wrong shape; [`RankerError::AppearanceConfig`] when
+    /// `named` is given to a model without the named-colour path or withheld from one
+    /// with it.
+    pub fn forward(
+        &self,
+        text: &Tensor,
+        colours: &Tensor,
+        named: Option<(&Tensor, &Tensor)>,
+    ) -> Result<(Tensor, Tensor)> {
         let k = self.cfg.key_dim;
-        let t = self.text_out.forward(&self.text_hidden.forward(text)?.relu()?)?;
+        if named.is_some() != self.cfg.named_colour {
+            return Err(RankerError::AppearanceConfig { field: "named_colour" });
+        }
+        let input = match named {
+            Some((_, flag)) => Tensor::cat(&[text, flag], 1)?,
+            None => text.clone(),
+        };
+        let t = self.text_out.forward(&self.text_hidden.forward(&input)?.relu()?)?;
         let query = t.narrow(1, 0, k)?;
         let gate = t.narrow(1, k, 1)?.squeeze(1)?;
         let bias = t.narrow(1, k + 1, 1)?;
-        let key = self.colour_out.forward(&self.colour_hidden.forward(colours)?.relu()?)?;
+        let key = self.key(colours)?;
         let scale = 1.0 / (k as f64).sqrt();
-        let matches = (key.broadcast_mul(&query.unsqueeze(1)?)?.sum(D::Minus1)? * scale)?.broadcast_add(&bias)?;
-        Ok((gate, matches))
+        let by_text = (key.broadcast_mul(&query.unsqueeze(1)?)?.sum(D::Minus1)? * scale)?;
+        let matches = match named {
+            None => by_text,
+            Some((feats, flag)) => {
+                let named_key = self.key(feats)?.unsqueeze(1)?;
+                let by_name = (key.broadcast_sub(&named_key)?.sqr()?.sum(D::Minus1)? * -scale)?;
+                // The flag picks one of the two per scene: (B, 1) broadcast over people.
+                (by_name.broadcast_mul(flag)? + by_text.broadcast_mul(&flag.affine(-1.0, 1.0)?)?)?
+            }
+        };
+        Ok((gate, matches.broadcast_add(&bias)?))
+    }
+
+    fn key(&self, feats: &Tensor) -> Result<Tensor> {
+        Ok(self.colour_out.forward(&self.colour_hidden.forward(feats)?.relu()?)?)
     }
 
     /// What `embedding` (the instruction's sentence embedding) says about people whose
-    /// colours are `colours` (`None` where unseen).
+    /// colours are `colours` (`None` where unseen). `named` is the colour the instruction
+    /// names by the colour-name table (channels in `[0, 1]`); models without
+    /// [`AppearanceConfig::named_colour`] ignore it.
     ///
     /// # Errors
     /// [`RankerError::EmbeddingWidth`] for an embedding of the wrong width, candle's.
-    pub fn read(&self, embedding: &[f32], colours: &[Option<[f32; 3]>]) -> Result<AppearanceCue> {
+    pub fn read(
+        &self,
+        embedding: &[f32],
+        named: Option<[f32; 3]>,
+        colours: &[Option<[f32; 3]>],
+    ) -> Result<AppearanceCue> {
         if embedding.len() != self.cfg.text_dim {
             let (expected, found) = (self.cfg.text_dim, embedding.len());
             return Err(RankerError::EmbeddingWidth { what: "instruction".to_owned(), expected, found });
@@ -169,12 +219,33 @@ impl AppearanceModel {
         let text = Tensor::from_slice(embedding, (1, self.cfg.text_dim), &device)?;
         let feats: Vec<f32> = colours.iter().flat_map(|c| colour_features(c.unwrap_or([0.0; 3]))).collect();
         let feats = Tensor::from_vec(feats, (1, colours.len(), COLOUR_FEATURES), &device)?;
-        let (gate, matches) = self.forward(&text, &feats)?;
+        let named_t = if self.cfg.named_colour {
+            let f = colour_features(named.unwrap_or([0.0; 3]));
+            let flag = f32::from(u8::from(named.is_some()));
+            Some((Tensor::from_slice(&f, (1, COLOUR_FEATURES), &device)?, Tensor::new(&[[flag]], &device)?))
+        } else {
+            None
+        };
+        let (gate, matches) = self.forward(&text, &feats, named_t.as_ref().map(|(f, m)| (f, m)))?;
         let gate = candle_nn::ops::sigmoid(&gate)?.to_vec1::<f32>()?[0];
         let probs = candle_nn::ops::sigmoid(&matches)?.squeeze(0)?.to_vec1::<f32>()?;
         let matches = colours.iter().zip(probs).map(|(c, p)| c.map(|_| p)).collect();
         Ok(AppearanceCue { gate, matches })
     }
+}
+
+/// The colour `text` names by the colour-name table, with channels in `[0, 1]`, as
+/// [`AppearanceModel::read`] and [`AppearanceSample::named`] take it.
+///
+/// ```
+/// use groupjoin_ranker::appearance::named_colour;
+/// use groupjoin_text::colours::ColourLexicon;
+/// let [r, _, b] = named_colour(ColourLexicon::shared(), "Join the people in cobalt.").unwrap();
+/// assert!(b > r);
+/// assert_eq!(named_colour(ColourLexicon::shared(), "Join the queue."), None);
+/// ```
+pub fn named_colour(lexicon: &groupjoin_text::colours::ColourLexicon, text: &str) -> Option<[f32; 3]> {
+    lexicon.find(text).map(|n| n.rgb.map(|c| f32::from(c) / 255.0))
 }
 
 impl AppearanceCue {
@@ -208,6 +279,9 @@ impl AppearanceCue {
 pub struct AppearanceSample {
     /// The sentence embedding.
     pub embedding: Vec<f32>,
+    /// The colour the instruction names by the colour-name table ([`named_colour`]);
+    /// read only by models with [`AppearanceConfig::named_colour`].
+    pub named: Option<[f32; 3]>,
     /// Per person, the colour seen (`None`: unseen; left out of the loss).
     pub colours: Vec<Option<[f32; 3]>>,
     /// The instruction names people by appearance.
@@ -220,18 +294,31 @@ pub struct AppearanceSample {
 /// How the model's variables are initialised: every one uniform at candle's spread.
 pub const RESEED: ReseedRules<'static> = ReseedRules { normal: &[], keep: &[] };
 
-/// The batch's tensors: embeddings, features, the gate's targets, the match targets and
-/// their mask (seen people of referring scenes).
-fn batch(samples: &[&AppearanceSample], text_dim: usize) -> Result<[Tensor; 5]> {
+/// A batch's tensors.
+struct Batch {
+    text: Tensor,
+    feats: Tensor,
+    /// The named colours' features and their flags.
+    named: (Tensor, Tensor),
+    gate: Tensor,
+    target: Tensor,
+    /// Seen people of referring scenes.
+    mask: Tensor,
+}
+
+fn batch(samples: &[&AppearanceSample], text_dim: usize) -> Result<Batch> {
     let device = groupjoin_nn::device();
     let (b, p) = (samples.len(), samples.iter().map(|s| s.colours.len()).max().unwrap_or(0).max(1));
     let (mut text, mut feats) = (Vec::with_capacity(b * text_dim), vec![0.0f32; b * p * COLOUR_FEATURES]);
     let (mut target, mut mask) = (vec![0.0f32; b * p], vec![0.0f32; b * p]);
+    let (mut named, mut flags) = (Vec::with_capacity(b * COLOUR_FEATURES), Vec::with_capacity(b));
     for (i, s) in samples.iter().enumerate() {
         if s.embedding.len() != text_dim || s.described.len() != s.colours.len() {
             return Err(RankerError::BadSample { index: i });
         }
         text.extend_from_slice(&s.embedding);
+        named.extend(colour_features(s.named.unwrap_or([0.0; 3])));
+        flags.push(f32::from(u8::from(s.named.is_some())));
         for (j, c) in s.colours.iter().enumerate() {
             let Some(c) = c else { continue };
             let at = (i * p + j) * COLOUR_FEATURES;
@@ -241,13 +328,27 @@ fn batch(samples: &[&AppearanceSample], text_dim: usize) -> Result<[Tensor; 5]> 
         }
     }
     let gate: Vec<f32> = samples.iter().map(|s| f32::from(u8::from(s.refers))).collect();
-    Ok([
-        Tensor::from_vec(text, (b, text_dim), &device)?,
-        Tensor::from_vec(feats, (b, p, COLOUR_FEATURES), &device)?,
-        Tensor::from_vec(gate, b, &device)?,
-        Tensor::from_vec(target, (b, p), &device)?,
-        Tensor::from_vec(mask, (b, p), &device)?,
-    ])
+    Ok(Batch {
+        text: Tensor::from_vec(text, (b, text_dim), &device)?,
+        feats: Tensor::from_vec(feats, (b, p, COLOUR_FEATURES), &device)?,
+        named: (Tensor::from_vec(named, (b, COLOUR_FEATURES), &device)?, Tensor::from_vec(flags, (b, 1), &device)?),
+        gate: Tensor::from_vec(gate, b, &device)?,
+        target: Tensor::from_vec(target, (b, p), &device)?,
+        mask: Tensor::from_vec(mask, (b, p), &device)?,
+    })
+}
+
+/// Forgets the named colour of a share `rate` of `samples` (each by a seeded coin), so
+/// that the sentence embedding's own query keeps learning for instructions whose colour
+/// word the table does not hold or a typing slip hides.
+pub fn drop_named(samples: &mut [AppearanceSample], rate: f64, seed: u64) {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for s in samples {
+        if rng.random_bool(rate.clamp(0.0, 1.0)) {
+            s.named = None;
+        }
+    }
 }
 
 /// Binary cross-entropy of `logits` against `targets`, weighted by `weights`, averaged
@@ -266,10 +367,11 @@ fn bce(logits: &Tensor, targets: &Tensor, weights: &Tensor) -> Result<Tensor> {
 /// # Errors
 /// [`RankerError::BadSample`] for a malformed sample, candle's.
 pub fn batch_loss(model: &AppearanceModel, samples: &[&AppearanceSample]) -> Result<(Tensor, f32, f32)> {
-    let [text, feats, gate_t, target, mask] = batch(samples, model.cfg.text_dim)?;
-    let (gate, matches) = model.forward(&text, &feats)?;
-    let gate_loss = bce(&gate, &gate_t, &gate_t.ones_like()?)?;
-    let match_loss = bce(&matches, &target, &mask)?;
+    let b = batch(samples, model.cfg.text_dim)?;
+    let named = model.cfg.named_colour.then_some((&b.named.0, &b.named.1));
+    let (gate, matches) = model.forward(&b.text, &b.feats, named)?;
+    let gate_loss = bce(&gate, &b.gate, &b.gate.ones_like()?)?;
+    let match_loss = bce(&matches, &b.target, &b.mask)?;
     let total = (&gate_loss + &match_loss)?;
     Ok((total, gate_loss.to_scalar()?, match_loss.to_scalar()?))
 }
@@ -312,8 +414,8 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    fn tiny() -> AppearanceConfig {
-        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0 }
+    fn tiny(named_colour: bool) -> AppearanceConfig {
+        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0, named_colour }
     }
 
     fn sample(rng: &mut rand_chacha::ChaCha8Rng, refers: bool) -> AppearanceSample {
@@ -323,18 +425,26 @@ mod tests {
         let described = (0..n).map(|i| refers && i % 2 == 0).collect();
         let mut embedding = vec![0.0; 6];
         embedding[usize::from(refers)] = 1.0;
-        AppearanceSample { embedding, colours, refers, described }
+        AppearanceSample { embedding, named: None, colours, refers, described }
     }
 
     #[test]
     fn every_variable_gets_a_gradient() {
+        for named_colour in [false, true] {
+            every_variable_gets_a_gradient_with(named_colour);
+        }
+    }
+
+    fn every_variable_gets_a_gradient_with(named_colour: bool) {
         let varmap = VarMap::new();
+        let device = groupjoin_nn::device();
         let model =
-            AppearanceModel::new(&tiny(), VarBuilder::from_varmap(&varmap, DType::F32, &groupjoin_nn::device()))
-                .unwrap();
+            AppearanceModel::new(&tiny(named_colour), VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
         groupjoin_nn::train::reseed(&varmap, 1, RESEED).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        let samples: Vec<AppearanceSample> = (0..6).map(|i| sample(&mut rng, i % 2 == 0)).collect();
+        let mut samples: Vec<AppearanceSample> = (0..6).map(|i| sample(&mut rng, i % 2 == 0)).collect();
+        // Referring scenes with and without a named colour: both match paths are used.
+        samples[0].named = Some([0.9, 0.1, 0.1]);
         let refs: Vec<&AppearanceSample> = samples.iter().collect();
         let (loss, ..) = batch_loss(&model, &refs).unwrap();
         let grads = loss.backward().unwrap();
@@ -345,6 +455,41 @@ mod tests {
             let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
             assert!(norm > 0.0, "zero gradient");
         }
+    }
+
+    #[test]
+    fn a_named_colour_matches_its_own_colour_best_even_untrained() {
+        let varmap = VarMap::new();
+        let device = groupjoin_nn::device();
+        let model = AppearanceModel::new(&tiny(true), VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
+        groupjoin_nn::train::reseed(&varmap, 3, RESEED).unwrap();
+        let red = [0.8, 0.1, 0.1];
+        let colours = [Some([0.1, 0.2, 0.8]), Some(red), None, Some([0.9, 0.9, 0.9])];
+        let cue = model.read(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], Some(red), &colours).unwrap();
+        let m: Vec<f32> = cue.matches.iter().map(|m| m.unwrap_or(-1.0)).collect();
+        assert!(m[1] > m[0] && m[1] > m[3], "{m:?}");
+        assert_eq!(cue.matches[2], None);
+        // A model without the path refuses the named colour's tensors.
+        let plain =
+            AppearanceModel::new(&tiny(false), VarBuilder::from_varmap(&VarMap::new(), DType::F32, &device)).unwrap();
+        let t = Tensor::zeros((1, 6), DType::F32, &device).unwrap();
+        let f = Tensor::zeros((1, 2, COLOUR_FEATURES), DType::F32, &device).unwrap();
+        let (n, flag) = (
+            Tensor::zeros((1, COLOUR_FEATURES), DType::F32, &device).unwrap(),
+            Tensor::ones((1, 1), DType::F32, &device).unwrap(),
+        );
+        assert!(matches!(
+            plain.forward(&t, &f, Some((&n, &flag))),
+            Err(RankerError::AppearanceConfig { field: "named_colour" })
+        ));
+    }
+
+    #[test]
+    fn a_config_from_before_the_colour_table_reads_as_without_it() {
+        let old = r#"{"text_dim": 384, "hidden": 64, "key_dim": 16, "fusion_weight": 4.0}"#;
+        let cfg: AppearanceConfig = serde_json::from_str(old).unwrap();
+        assert!(!cfg.named_colour);
+        assert_eq!(cfg.fusion_weight, 4.0);
     }
 
     #[test]

@@ -30,6 +30,7 @@
 //! English only; inputs longer than 256 word pieces are truncated, as the original does.
 
 mod cache;
+pub mod colours;
 
 use std::path::{Path, PathBuf};
 
