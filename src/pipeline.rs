@@ -206,7 +206,8 @@ impl Pipeline {
         // scene's middle, so where the robot happens to face does not change the group; a
         // count the instruction states weighs on the candidates' sizes.
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
-        let extra = self.appearance_prior(observation, &people, (text, &instruction.embedding), &candidates)?;
+        let (extra, nobody) =
+            self.appearance_prior(observation, &people, (text, &instruction.embedding), &candidates)?;
         let ranking =
             self.ranker.rank_instruction_with_prior(&scene, text, &instruction, &candidates, extra.as_deref())?;
         // The ranker's own pick first (its topology head speaks for it), then the rest.
@@ -225,7 +226,7 @@ impl Pipeline {
             .collect();
         let evidence =
             Evidence::new(&ranking.scores, &best, &ranking.topology_probs, text, &instruction.embedding, &landmarks);
-        let status = if confidence.fits_evidence(&ranking.scores, &evidence) {
+        let status = if !nobody && confidence.fits_evidence(&ranking.scores, &evidence) {
             GroundingStatus::Ok
         } else {
             GroundingStatus::NoGroupFits
@@ -265,24 +266,26 @@ impl Pipeline {
         Ok(goals)
     }
 
-    /// The appearance cue's prior on each candidate: `None` without the model or when no
-    /// person's colour is seen.
+    /// The appearance cue's prior on each candidate (`None` without the model or when no
+    /// person's colour is seen), and whether the cue finds nobody in view who looks as
+    /// described ([`groupjoin_ranker::appearance::AppearanceConfig::nobody_below`]).
     fn appearance_prior(
         &self,
         observation: &Observation,
         people: &[Person],
         (text, embedding): (&str, &[f32]),
         candidates: &[Vec<PersonId>],
-    ) -> Result<Option<Vec<f32>>> {
-        let Some(model) = &self.appearance else { return Ok(None) };
+    ) -> Result<(Option<Vec<f32>>, bool)> {
+        let Some(model) = &self.appearance else { return Ok((None, false)) };
         let colours = observation.colours(people);
         if colours.iter().all(Option::is_none) {
-            return Ok(None);
+            return Ok((None, false));
         }
         let named = groupjoin_ranker::appearance::named_colour(groupjoin_text::colours::ColourLexicon::shared(), text);
         let cue = model.read(embedding, named, &colours)?;
         let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
-        Ok(Some(cue.prior(&ids, candidates, model.config().fusion_weight)))
+        let nobody = model.describes_nobody(&cue);
+        Ok((Some(cue.prior(&ids, candidates, model.config().fusion_weight)), nobody))
     }
 
     /// The instruction's encoding and the landmarks' inputs, both from their caches when

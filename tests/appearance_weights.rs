@@ -5,25 +5,42 @@
 //! robot turned to the target, its one forward camera rendered, every person tracked and
 //! their colour read from the frame; and the first 60 of the shifted split's (held-out
 //! templates and colour names, harsher light). The same in-distribution scenes with
-//! their geometric instructions ground the same groups with the cue as without it.
+//! their geometric instructions ground the same groups with the cue as without it, and
+//! with an instruction naming a colour nobody wears they are answered "no group fits".
 
 use groupjoin::geometry::render::render_rgbd;
 use groupjoin::geometry::{PlacementParams, Pose2};
-use groupjoin::scene::LoadedScene;
+use groupjoin::scene::{GroundingStatus, LoadedScene};
 use groupjoin::{Observation, Pipeline, Rgbd};
+use groupjoin_data::appearance::unworn_colours;
 use groupjoin_eval::grounding::GroundingTally;
-use groupjoin_sim::appearance::{Lighting, Rig, dress, world};
+use groupjoin_sim::appearance::{Lighting, Rig, dress, instruction, world};
 use groupjoin_sim::{SimParams, Split, detailed_at};
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 
 /// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed sets by clothing
 /// colour, with the cue and without it, in distribution and on the shifted split.
 const RECORDED: [(Split, (f64, f64)); 2] =
-    [(Split::InDistribution, (0.9587, 0.6400)), (Split::Shifted, (0.9296, 0.6386))];
+    [(Split::InDistribution, (0.9587, 0.6400)), (Split::Shifted, (0.9095, 0.6386))];
 
-/// The fixed set's observations: (observation, colour instruction, geometric instruction,
-/// truth).
-fn fixed_set(split: Split) -> Vec<(Observation, String, String, Vec<u32>)> {
+/// Recorded too: of the in-distribution scenes with a colour nobody wears, how many there
+/// are and how many the cue answers "no group fits"; and how many of the 60 named by
+/// their target's colour it wrongly answers so, in distribution and on the shifted split.
+const RECORDED_ABSENT: (usize, usize, [usize; 2]) = (49, 40, [0, 2]);
+
+/// One scene of a fixed set.
+struct Case {
+    observation: Observation,
+    /// Naming the target by its colour.
+    by_colour: String,
+    /// The scene's own geometric instruction.
+    geometric: String,
+    /// Naming a colour nobody in the scene wears, where one is left.
+    absent: Option<String>,
+    truth: Vec<u32>,
+}
+
+fn fixed_set(split: Split) -> Vec<Case> {
     let params = SimParams::broad_grounding(split);
     let camera = Rig { cameras: 1, width: 320, height: 240, ..Rig::default() }.cameras().unwrap()[0];
     (0..60)
@@ -33,6 +50,11 @@ fn fixed_set(split: Split) -> Vec<(Observation, String, String, Vec<u32>)> {
             rng.set_stream(i as u64);
             let dressed = dress(&mut rng, &sim, split, true);
             let lighting = Lighting::random(&mut rng, split);
+            let unworn = unworn_colours(&dressed.colours);
+            let absent = (!unworn.is_empty()).then(|| {
+                let colour = unworn[rng.random_range(0..unworn.len())];
+                instruction(&mut rng, split, &sim, colour)
+            });
             let truth = sim.scene.truth.clone().unwrap().group;
             let members: Vec<_> = sim.scene.people.iter().filter(|p| truth.contains(&p.id)).collect();
             let n = members.len() as f64;
@@ -48,22 +70,25 @@ fn fixed_set(split: Split) -> Vec<(Observation, String, String, Vec<u32>)> {
             let mut observation = Observation::from_scene(&loaded);
             observation.rgbd =
                 Some(Rgbd { camera, depth: frame.depth, placement: PlacementParams::default(), rgb: Some(frame.rgb) });
-            (observation, dressed.instruction.unwrap(), geometric, truth)
+            Case { observation, by_colour: dressed.instruction.unwrap(), geometric, absent, truth }
         })
         .collect()
 }
 
-fn f1(pipeline: &Pipeline, set: &[(Observation, String, String, Vec<u32>)], colour: bool) -> (f64, Vec<Vec<u32>>) {
+/// F1 on `set` with the instructions `pick` chooses, the groups grounded, and how many
+/// were answered "no group fits".
+fn f1(pipeline: &Pipeline, set: &[Case], pick: impl Fn(&Case) -> &str) -> (f64, Vec<Vec<u32>>, usize) {
     let mut tally = GroundingTally::default();
-    let mut groups = Vec::new();
-    for (observation, by_colour, geometric, truth) in set {
-        let text = if colour { by_colour } else { geometric };
-        let goal = pipeline.join_goal(observation, text).unwrap();
+    let (mut groups, mut no_fit) = (Vec::new(), 0);
+    for case in set {
+        let goal = pipeline.join_goal(&case.observation, pick(case)).unwrap();
         let candidates: Vec<Vec<u32>> = goal.hypotheses.iter().map(|h| h.members.clone()).collect();
-        tally.add(&goal.group, truth, &candidates, None);
+        no_fit += usize::from(goal.grounding.is_some_and(|g| g.status == GroundingStatus::NoGroupFits));
+        // "No group fits" grounds nobody: a miss here, as an empty group.
+        tally.add(&goal.group, &case.truth, &candidates, None);
         groups.push(goal.group);
     }
-    (tally.prf().2, groups)
+    (tally.prf().2, groups, no_fit)
 }
 
 #[test]
@@ -71,11 +96,12 @@ fn shipped_appearance_cue_reproduces_its_recorded_figures() {
     let dir = groupjoin::default_weights_dir();
     let with = Pipeline::from_dir(&dir).unwrap();
     let without = Pipeline::from_dir(&dir).unwrap().with_appearance(None);
-    let mut failed = Vec::new();
-    for (split, recorded) in RECORDED {
+    let (mut failed, mut wrongly) = (Vec::new(), [0; 2]);
+    for (k, (split, recorded)) in RECORDED.into_iter().enumerate() {
         let set = fixed_set(split);
-        let (fused, _) = f1(&with, &set, true);
-        let (geometry, _) = f1(&without, &set, true);
+        let (fused, _, no_fit) = f1(&with, &set, |c| &c.by_colour);
+        wrongly[k] = no_fit;
+        let (geometry, ..) = f1(&without, &set, |c| &c.by_colour);
         eprintln!("{split:?}, by clothing colour: F1 {fused:.4} with the cue, {geometry:.4} without");
         if (fused - recorded.0).abs() >= 1e-3 || (geometry - recorded.1).abs() >= 1e-3 || fused < geometry + 0.1 {
             failed.push((split, fused, geometry));
@@ -83,8 +109,13 @@ fn shipped_appearance_cue_reproduces_its_recorded_figures() {
     }
     assert!(failed.is_empty(), "recorded {RECORDED:?}, measured {failed:?}");
     let set = fixed_set(Split::InDistribution);
-    let (_, with_groups) = f1(&with, &set, false);
-    let (_, without_groups) = f1(&without, &set, false);
+    let (_, with_groups, _) = f1(&with, &set, |c| &c.geometric);
+    let (_, without_groups, _) = f1(&without, &set, |c| &c.geometric);
     let same = with_groups.iter().zip(&without_groups).filter(|(a, b)| a == b).count();
     assert!(same >= 59, "geometric instructions: {same} of 60 ground the same group with the cue");
+    let absent: Vec<Case> = set.into_iter().filter(|c| c.absent.is_some()).collect();
+    let (.., caught) = f1(&with, &absent, |c| c.absent.as_deref().unwrap_or_default());
+    eprintln!("a colour nobody wears: {caught} of {} answered no group fits; {wrongly:?} of 60 wrongly", absent.len());
+    assert_eq!((absent.len(), caught, wrongly), RECORDED_ABSENT);
+    assert!(caught * 10 >= absent.len() * 8, "most scenes naming an unworn colour are answered no group fits");
 }

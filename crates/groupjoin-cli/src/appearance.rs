@@ -11,7 +11,7 @@ use groupjoin::ranker::appearance::{AppearanceConfig, AppearanceModel, Appearanc
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Split;
 use groupjoin::text::TextEncoder;
-use groupjoin_data::appearance::{Seen, rank, samples, seen_scenes};
+use groupjoin_data::appearance::{Seen, absent_colour_scenes, rank, samples, seen_scenes};
 use groupjoin_data::ranker::{Labels, encode_all};
 
 use crate::train::{RunArgs, RunDefaults};
@@ -110,6 +110,10 @@ pub(crate) struct EvalAppearanceArgs {
     /// selection of `fusion_weight` on validation scenes).
     #[arg(long, value_delimiter = ',')]
     fusion_weights: Vec<f32>,
+    /// Also rank the scenes with an instruction naming a colour nobody in them wears
+    /// (the right answer: "no group fits").
+    #[arg(long)]
+    absent_colour: bool,
     /// The appearance model [default: WEIGHTS/appearance].
     #[arg(long)]
     appearance: Option<PathBuf>,
@@ -131,6 +135,11 @@ struct Tallies {
     gate_right: usize,
     /// Scenes whose instruction the colour-name table found a colour word in.
     named: usize,
+    /// The ranker's calibrated probability and whether the pick was exact, and whether
+    /// it answered "no group fits": geometry alone, then with the cue at the first weight.
+    calibration: [(Vec<f64>, Vec<bool>, usize); 2],
+    /// Per scene, the cue's gate and its highest match among the seen people.
+    reads: Vec<(f32, Option<f32>)>,
     seen: usize,
     people: usize,
 }
@@ -143,6 +152,8 @@ impl Tallies {
             by_word: Default::default(),
             gate_right: 0,
             named: 0,
+            calibration: Default::default(),
+            reads: Vec::new(),
             seen: 0,
             people: 0,
         }
@@ -163,6 +174,18 @@ impl Tallies {
             t.add(&c[k.best], &truth.group, c, Some((k.topology, truth.topology)));
         };
         tally(&mut self.geometry, &r.geometry);
+        let confidence = ranker.confidence();
+        let instruction = &s.sim.scene.instruction;
+        for ((slot, k), cue) in
+            self.calibration.iter_mut().zip([Some(&r.geometry), r.fused.first()]).zip([false, r.nobody])
+        {
+            let Some(k) = k else { continue };
+            slot.0.push(confidence.probability(&k.scores));
+            slot.1.push(!s.absent && groupjoin::eval::grounding::same_set(&c[k.best], &truth.group));
+            let evidence = r.prepared.evidence(k, instruction, text);
+            slot.2 += usize::from(cue || !confidence.fits_evidence(&k.scores, &evidence));
+        }
+        self.reads.push((r.gate, r.best_match));
         self.fused.iter_mut().zip(&r.fused).for_each(|(t, k)| tally(t, k));
         if let (Some(basic), Some(k)) = (s.basic_colour_word(), r.fused.first()) {
             tally(&mut self.by_word[usize::from(basic)], k);
@@ -197,6 +220,19 @@ impl Tallies {
             row(&format!("ranker + appearance, fusion weight {}, the colour named by {word}", weights[0]), t);
         }
         let n = self.geometry.scenes.max(1) as f64;
+        let below = |t: f32| self.reads.iter().filter(|(g, m)| *g > 0.5 && m.is_some_and(|m| m < t)).count();
+        let shares: Vec<String> =
+            NOBODY_BELOW.iter().map(|&t| format!("{t}: {:.1} %", 100.0 * below(t) as f64 / n)).collect();
+        println!("| {what} | gate above 1/2 and every seen match below ... | {} | | | | | |", shares.join(", "));
+        for ((probs, exact, no_fit), name) in self.calibration.iter().zip(["geometry only", "with the cue"]) {
+            let ece = groupjoin::ranker::confidence::expected_calibration_error(probs, exact, 10);
+            println!(
+                "| {what} | calibration, {name}: mean probability {:.3}, exact {:.3}, ECE {ece:.3}, called no_group_fits {:.1} % | | | | | | |",
+                probs.iter().sum::<f64>() / n,
+                exact.iter().filter(|&&e| e).count() as f64 / n,
+                100.0 * *no_fit as f64 / n
+            );
+        }
         println!(
             "| {what} | gate right {:.1} %, a colour word found in {:.1} %, colours read for {:.1} % of people | | | | | | |",
             100.0 * self.gate_right as f64 / n,
@@ -205,6 +241,10 @@ impl Tallies {
         );
     }
 }
+
+/// The thresholds on the best match whose "nobody looks so" rates `eval appearance`
+/// prints, for choosing `nobody_below` on validation scenes.
+const NOBODY_BELOW: [f32; 6] = [0.02, 0.05, 0.1, 0.2, 0.3, 0.5];
 
 /// `eval appearance`: the same scenes with an appearance instruction and with their
 /// geometric one, ranked by the geometry alone and with the appearance cue fused.
@@ -226,8 +266,15 @@ pub(crate) fn eval_appearance(args: &EvalAppearanceArgs) -> anyhow::Result<ExitC
     println!(
         "| instructions | ranking | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|---|"
     );
-    for (what, refers) in [("by clothing colour", true), ("geometric (the scene's own)", false)] {
-        let scenes = seen_scenes(split, args.seed, args.count, |_| refers)?;
+    let mut passes = vec![("by clothing colour", Some(true)), ("geometric (the scene's own)", Some(false))];
+    if args.absent_colour {
+        passes.push(("by a colour nobody wears (none fits)", None));
+    }
+    for (what, refers) in passes {
+        let scenes = match refers {
+            Some(refers) => seen_scenes(split, args.seed, args.count, |_| refers)?,
+            None => absent_colour_scenes(split, args.seed, args.count)?,
+        };
         let encoded = texts(&encoder, &scenes)?;
         let mut tallies = Tallies::new(weights.len());
         let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, "scenes ranked");

@@ -7,10 +7,10 @@
 
 use groupjoin_ranker::appearance::{AppearanceModel, AppearanceSample, named_colour};
 use groupjoin_ranker::{GeoEncoder, Ranking, TextFeatures};
-use groupjoin_sim::appearance::{Lighting, Rig, dress, observe};
+use groupjoin_sim::appearance::{Colour, Lighting, PALETTE, Rig, dress, instruction, observe};
 use groupjoin_sim::{SimParams, Simulated, Split};
 use groupjoin_text::colours::ColourLexicon;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 
 use crate::Result;
 use crate::ranker::{Labels, Prepared, grounding_scenes_with};
@@ -24,8 +24,10 @@ pub struct Seen {
     pub colours: Vec<Option<[f32; 3]>>,
     /// The instruction names the target by its clothing.
     pub refers: bool,
-    /// The target's colour, when the instruction names it.
+    /// The colour the instruction names: the target's, or with `absent` one nobody wears.
     pub colour: Option<groupjoin_sim::appearance::Colour>,
+    /// The instruction names a colour nobody in the scene wears, so no group fits.
+    pub absent: bool,
 }
 
 impl Seen {
@@ -51,6 +53,27 @@ impl Seen {
 /// # Errors
 /// The simulator's, and the renderer's as [`crate::DataError::Geometry`].
 pub fn seen_scenes(split: Split, seed: u64, count: usize, refers: impl Fn(usize) -> bool) -> Result<Vec<Seen>> {
+    seen_scenes_with(split, seed, count, refers, false)
+}
+
+/// As [`seen_scenes`], but every instruction names a palette colour nobody in the scene
+/// wears (the target's count and group noun kept: "Join the three people in blue." where
+/// no one wears blue), so that the right answer is "no group fits". Scenes where every
+/// palette colour is worn are left out.
+///
+/// # Errors
+/// As [`seen_scenes`].
+pub fn absent_colour_scenes(split: Split, seed: u64, count: usize) -> Result<Vec<Seen>> {
+    seen_scenes_with(split, seed, count, |_| true, true)
+}
+
+fn seen_scenes_with(
+    split: Split,
+    seed: u64,
+    count: usize,
+    refers: impl Fn(usize) -> bool,
+    absent: bool,
+) -> Result<Vec<Seen>> {
     let sims = grounding_scenes_with(&SimParams::broad_grounding(split), seed, count, "appearance_")?;
     let rig = Rig::default();
     let mut out = Vec::with_capacity(sims.len());
@@ -58,14 +81,37 @@ pub fn seen_scenes(split: Split, seed: u64, count: usize, refers: impl Fn(usize)
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xA991_EA2A);
         rng.set_stream(i as u64);
         let refers = refers(i);
-        let dressed = dress(&mut rng, &sim, split, refers);
+        let mut dressed = dress(&mut rng, &sim, split, refers);
+        let lighting = Lighting::random(&mut rng, split);
+        if absent {
+            let unworn = unworn_colours(&dressed.colours);
+            if unworn.is_empty() {
+                continue;
+            }
+            let mut words = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x00AB_5E17);
+            words.set_stream(i as u64);
+            let unworn = unworn[words.random_range(0..unworn.len())];
+            dressed.instruction = Some(instruction(&mut words, split, &sim, unworn));
+            dressed.colour = Some(unworn);
+        }
         if let Some(text) = dressed.instruction {
             sim.scene.instruction = text;
         }
-        let colours = observe(&sim.scene, &dressed.colours, &Lighting::random(&mut rng, split), &rig)?;
-        out.push(Seen { sim, colours, refers, colour: dressed.colour });
+        let colours = observe(&sim.scene, &dressed.colours, &lighting, &rig)?;
+        out.push(Seen { sim, colours, refers, colour: dressed.colour, absent });
     }
     Ok(out)
+}
+
+/// The palette colours nobody wears: each person's worn colour is the palette colour
+/// nearest to their shade (the shades are jittered by at most 32 per channel around
+/// palette colours much farther apart).
+pub fn unworn_colours(worn: &[[u8; 3]]) -> Vec<Colour> {
+    let dist =
+        |a: [u8; 3], b: [u8; 3]| a.iter().zip(b).map(|(x, y)| (i32::from(*x) - i32::from(y)).pow(2)).sum::<i32>();
+    let nearest = |c: [u8; 3]| (0..PALETTE.len()).min_by_key(|&k| dist(PALETTE[k].rgb, c));
+    let used: Vec<usize> = worn.iter().filter_map(|&c| nearest(c)).collect();
+    PALETTE.iter().enumerate().filter(|(k, _)| !used.contains(k)).map(|(_, c)| *c).collect()
 }
 
 /// Training samples: each scene's sentence embedding (`texts`, in order), the colour its
@@ -101,6 +147,11 @@ pub struct Ranked {
     pub seen: (usize, usize),
     /// Whether the colour-name table found a colour word in the instruction.
     pub named: bool,
+    /// The highest match among the people whose colour was seen.
+    pub best_match: Option<f32>,
+    /// The cue finds nobody in view who looks as described (the pipeline then answers
+    /// "no group fits").
+    pub nobody: bool,
 }
 
 /// Ranks `s` (its instruction encoded as `text`) with `ranker`, then with `appearance`'s
@@ -130,5 +181,6 @@ pub fn rank(
         })
         .collect::<groupjoin_ranker::Result<Vec<_>>>()?;
     let seen = (colours.iter().flatten().count(), colours.len());
-    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen, named: named.is_some() })
+    let (best_match, nobody) = (cue.best_match(), appearance.describes_nobody(&cue));
+    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen, named: named.is_some(), best_match, nobody })
 }

@@ -83,11 +83,23 @@ pub struct AppearanceConfig {
     /// more input, whether a colour word was found).
     #[serde(default)]
     pub named_colour: bool,
+    /// "No group fits" when the gate is above one half and no seen person's match
+    /// reaches this (an instruction naming a colour nobody in view wears); `None`: never
+    /// (default). Set on validation scenes for a chosen share of false alarms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nobody_below: Option<f32>,
 }
 
 impl Default for AppearanceConfig {
     fn default() -> Self {
-        Self { text_dim: groupjoin_nn::SENTENCE_DIM, hidden: 64, key_dim: 16, fusion_weight: 1.0, named_colour: false }
+        Self {
+            text_dim: groupjoin_nn::SENTENCE_DIM,
+            hidden: 64,
+            key_dim: 16,
+            fusion_weight: 1.0,
+            named_colour: false,
+            nobody_below: None,
+        }
     }
 }
 
@@ -123,6 +135,7 @@ impl AppearanceModel {
             ("hidden", cfg.hidden == 0),
             ("key_dim", cfg.key_dim == 0),
             ("fusion_weight", !(cfg.fusion_weight.is_finite() && cfg.fusion_weight >= 0.0)),
+            ("nobody_below", cfg.nobody_below.is_some_and(|b| !(0.0..=1.0).contains(&b))),
         ];
         if let Some((field, _)) = bad.iter().find(|(_, b)| *b) {
             return Err(RankerError::AppearanceConfig { field });
@@ -194,6 +207,12 @@ impl AppearanceModel {
         Ok((gate, matches.broadcast_add(&bias)?))
     }
 
+    /// Whether `cue` (this model's reading) finds nobody in view who looks as described,
+    /// by [`AppearanceConfig::nobody_below`]; `false` when the config sets no threshold.
+    pub fn describes_nobody(&self, cue: &AppearanceCue) -> bool {
+        self.cfg.nobody_below.is_some_and(|b| cue.describes_nobody(b))
+    }
+
     fn key(&self, feats: &Tensor) -> Result<Tensor> {
         Ok(self.colour_out.forward(&self.colour_hidden.forward(feats)?.relu()?)?)
     }
@@ -249,6 +268,18 @@ pub fn named_colour(lexicon: &groupjoin_text::colours::ColourLexicon, text: &str
 }
 
 impl AppearanceCue {
+    /// The highest match among the people whose colour was seen.
+    pub fn best_match(&self) -> Option<f32> {
+        self.matches.iter().flatten().copied().reduce(f32::max)
+    }
+
+    /// Whether the instruction names people by appearance (gate above one half) and no
+    /// seen person's match reaches `below`: nobody in view looks as described. `false`
+    /// when nobody's colour was seen.
+    pub fn describes_nobody(&self, below: f32) -> bool {
+        self.gate > 0.5 && self.best_match().is_some_and(|m| m < below)
+    }
+
     /// The prior on each hypothesis (member ids) among people `ids` (the cue's order):
     /// `weight * gate * dice`, where `dice` is the soft Dice overlap of the hypothesis's
     /// seen members with the people the instruction describes. Zero everywhere when
@@ -415,7 +446,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     fn tiny(named_colour: bool) -> AppearanceConfig {
-        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0, named_colour }
+        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0, named_colour, nobody_below: None }
     }
 
     fn sample(rng: &mut rand_chacha::ChaCha8Rng, refers: bool) -> AppearanceSample {
@@ -489,7 +520,10 @@ mod tests {
         let old = r#"{"text_dim": 384, "hidden": 64, "key_dim": 16, "fusion_weight": 4.0}"#;
         let cfg: AppearanceConfig = serde_json::from_str(old).unwrap();
         assert!(!cfg.named_colour);
-        assert_eq!(cfg.fusion_weight, 4.0);
+        assert_eq!((cfg.fusion_weight, cfg.nobody_below), (4.0, None));
+        let bad = AppearanceConfig { nobody_below: Some(1.5), ..tiny(false) };
+        let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &groupjoin_nn::device());
+        assert!(matches!(AppearanceModel::new(&bad, vb), Err(RankerError::AppearanceConfig { field: "nobody_below" })));
     }
 
     #[test]
@@ -510,7 +544,12 @@ mod tests {
         let ids = [10, 11, 12, 13];
         let prior = cue.prior(&ids, &[vec![10, 11], vec![10, 11, 12], vec![12, 13]], 1.0);
         assert!(prior[0] > prior[1] && prior[1] > prior[2], "{prior:?}");
+        assert_eq!(cue.best_match(), Some(0.95));
+        assert!(!cue.describes_nobody(0.5) && cue.describes_nobody(0.99));
         let quiet = AppearanceCue { gate: 0.0, ..cue };
+        assert!(!quiet.describes_nobody(0.99));
+        let unseen = AppearanceCue { gate: 1.0, matches: vec![None, None] };
+        assert!(!unseen.describes_nobody(0.99));
         assert!(quiet.prior(&ids, &[vec![10, 11]], 1.0).iter().all(|&p| p == 0.0));
     }
 }
