@@ -50,7 +50,7 @@ fn fixed_set(split: Split) -> Vec<Case> {
             rng.set_stream(i as u64);
             let dressed = dress(&mut rng, &sim, split, true);
             let lighting = Lighting::random(&mut rng, split);
-            let unworn = unworn_colours(&dressed.colours);
+            let unworn = unworn_colours(&dressed.palette);
             let absent = (!unworn.is_empty()).then(|| {
                 let colour = unworn[rng.random_range(0..unworn.len())];
                 instruction(&mut rng, split, &sim, colour)

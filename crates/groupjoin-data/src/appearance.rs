@@ -84,7 +84,7 @@ fn seen_scenes_with(
         let mut dressed = dress(&mut rng, &sim, split, refers);
         let lighting = Lighting::random(&mut rng, split);
         if absent {
-            let unworn = unworn_colours(&dressed.colours);
+            let unworn = unworn_colours(&dressed.palette);
             if unworn.is_empty() {
                 continue;
             }
@@ -103,15 +103,10 @@ fn seen_scenes_with(
     Ok(out)
 }
 
-/// The palette colours nobody wears: each person's worn colour is the palette colour
-/// nearest to their shade (the shades are jittered by at most 32 per channel around
-/// palette colours much farther apart).
-pub fn unworn_colours(worn: &[[u8; 3]]) -> Vec<Colour> {
-    let dist =
-        |a: [u8; 3], b: [u8; 3]| a.iter().zip(b).map(|(x, y)| (i32::from(*x) - i32::from(y)).pow(2)).sum::<i32>();
-    let nearest = |c: [u8; 3]| (0..PALETTE.len()).min_by_key(|&k| dist(PALETTE[k].rgb, c));
-    let used: Vec<usize> = worn.iter().filter_map(|&c| nearest(c)).collect();
-    PALETTE.iter().enumerate().filter(|(k, _)| !used.contains(k)).map(|(_, c)| *c).collect()
+/// The palette colours nobody wears, from each person's palette index
+/// ([`groupjoin_sim::appearance::Dressed::palette`]).
+pub fn unworn_colours(worn: &[usize]) -> Vec<Colour> {
+    PALETTE.iter().enumerate().filter(|(k, _)| !worn.contains(k)).map(|(_, c)| *c).collect()
 }
 
 /// Training samples: each scene's sentence embedding (`texts`, in order), the colour its

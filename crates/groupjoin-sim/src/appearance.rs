@@ -111,6 +111,9 @@ const SHIFTED_TEMPLATES: [&str; 8] = [
 pub struct Dressed {
     /// Each person's RGB, in the scene's `people` order.
     pub colours: Vec<[u8; 3]>,
+    /// Each person's [`PALETTE`] index (the colour their RGB is a shade of), in the same
+    /// order.
+    pub palette: Vec<usize>,
     /// The instruction naming the target by its colour (`None` when not asked for).
     pub instruction: Option<String>,
     /// The target's colour (always set when `instruction` is).
@@ -141,7 +144,7 @@ pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, refer:
     }
     let colours = base.iter().map(|&c| jitter(rng, PALETTE[c].rgb)).collect();
     let instruction = refer.then(|| instruction(rng, split, sim, PALETTE[target]));
-    Dressed { colours, instruction, colour: refer.then_some(PALETTE[target]) }
+    Dressed { colours, palette: base, instruction, colour: refer.then_some(PALETTE[target]) }
 }
 
 /// A palette index other than `not`.
