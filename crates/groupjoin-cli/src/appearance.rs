@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use groupjoin::eval::grounding::GroundingTally;
-use groupjoin::ranker::appearance::{AppearanceConfig, AppearanceModel, AppearanceSample, drop_named, train};
+use groupjoin::ranker::appearance::{
+    AppearanceConfig, AppearanceCue, AppearanceModel, AppearanceSample, drop_named, train,
+};
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Split;
 use groupjoin::text::TextEncoder;
@@ -138,8 +140,8 @@ struct Tallies {
     /// The ranker's calibrated probability and whether the pick was exact, and whether
     /// it answered "no group fits": geometry alone, then with the cue at the first weight.
     calibration: [(Vec<f64>, Vec<bool>, usize); 2],
-    /// Per scene, the cue's gate and its highest match among the seen people.
-    reads: Vec<(f32, Option<f32>)>,
+    /// Per scene, what the cue read.
+    reads: Vec<AppearanceCue>,
     seen: usize,
     people: usize,
 }
@@ -176,8 +178,11 @@ impl Tallies {
         tally(&mut self.geometry, &r.geometry);
         let confidence = ranker.confidence();
         let instruction = &s.sim.scene.instruction;
-        for ((slot, k), cue) in
-            self.calibration.iter_mut().zip([Some(&r.geometry), r.fused.first()]).zip([false, r.nobody])
+        for ((slot, k), cue) in self
+            .calibration
+            .iter_mut()
+            .zip([Some(&r.geometry), r.fused.first()])
+            .zip([false, appearance.describes_nobody(&r.cue)])
         {
             let Some(k) = k else { continue };
             slot.0.push(confidence.probability(&k.scores));
@@ -185,12 +190,12 @@ impl Tallies {
             let evidence = r.prepared.evidence(k, instruction, text);
             slot.2 += usize::from(cue || !confidence.fits_evidence(&k.scores, &evidence));
         }
-        self.reads.push((r.gate, r.best_match));
+        self.gate_right += usize::from((r.cue.gate > 0.5) == s.refers);
         self.fused.iter_mut().zip(&r.fused).for_each(|(t, k)| tally(t, k));
         if let (Some(basic), Some(k)) = (s.basic_colour_word(), r.fused.first()) {
             tally(&mut self.by_word[usize::from(basic)], k);
         }
-        self.gate_right += usize::from((r.gate > 0.5) == s.refers);
+        self.reads.push(r.cue);
         self.named += usize::from(r.named);
         self.seen += r.seen.0;
         self.people += r.seen.1;
@@ -220,7 +225,7 @@ impl Tallies {
             row(&format!("ranker + appearance, fusion weight {}, the colour named by {word}", weights[0]), t);
         }
         let n = self.geometry.scenes.max(1) as f64;
-        let below = |t: f32| self.reads.iter().filter(|(g, m)| *g > 0.5 && m.is_some_and(|m| m < t)).count();
+        let below = |t: f32| self.reads.iter().filter(|cue| cue.describes_nobody(t)).count();
         let shares: Vec<String> =
             NOBODY_BELOW.iter().map(|&t| format!("{t}: {:.1} %", 100.0 * below(t) as f64 / n)).collect();
         println!("| {what} | gate above 1/2 and every seen match below ... | {} | | | | | |", shares.join(", "));

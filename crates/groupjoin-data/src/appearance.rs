@@ -5,7 +5,7 @@
 //! colours; the training samples; and one scene ranked by the geometry alone and with
 //! the cue fused, as `groupjoin eval appearance` and the shipped weights' test score it.
 
-use groupjoin_ranker::appearance::{AppearanceModel, AppearanceSample, named_colour};
+use groupjoin_ranker::appearance::{AppearanceCue, AppearanceModel, AppearanceSample, named_colour};
 use groupjoin_ranker::{GeoEncoder, Ranking, TextFeatures};
 use groupjoin_sim::appearance::{Colour, Lighting, PALETTE, Rig, dress, instruction, observe};
 use groupjoin_sim::{SimParams, Simulated, Split};
@@ -136,17 +136,13 @@ pub struct Ranked {
     pub geometry: Ranking,
     /// With the cue's prior, one per fusion weight.
     pub fused: Vec<Ranking>,
-    /// The cue's gate: the probability that the instruction names people by appearance.
-    pub gate: f32,
+    /// What the cue read: its gate (the probability that the instruction names people by
+    /// appearance) and every person's match.
+    pub cue: AppearanceCue,
     /// People whose colour was read, and people in all.
     pub seen: (usize, usize),
     /// Whether the colour-name table found a colour word in the instruction.
     pub named: bool,
-    /// The highest match among the people whose colour was seen.
-    pub best_match: Option<f32>,
-    /// The cue finds nobody in view who looks as described (the pipeline then answers
-    /// "no group fits").
-    pub nobody: bool,
 }
 
 /// Ranks `s` (its instruction encoded as `text`) with `ranker`, then with `appearance`'s
@@ -176,6 +172,5 @@ pub fn rank(
         })
         .collect::<groupjoin_ranker::Result<Vec<_>>>()?;
     let seen = (colours.iter().flatten().count(), colours.len());
-    let (best_match, nobody) = (cue.best_match(), appearance.describes_nobody(&cue));
-    Ok(Ranked { prepared, geometry, fused, gate: cue.gate, seen, named: named.is_some(), best_match, nobody })
+    Ok(Ranked { prepared, geometry, fused, cue, seen, named: named.is_some() })
 }
