@@ -1,8 +1,9 @@
 //! A query in a crowd: a sample scene among `N` bystanders scattered within `R` metres
 //! of the robot (seeded), answered with per-stage timings and the number of candidates.
 //!
-//! `cargo run --release --example crowd -- [N] [R]` (defaults 200 and 18). Peak memory:
-//! run it under `/usr/bin/time -v`.
+//! `cargo run --release --example crowd -- [N] [R] [REPEATS]` (defaults 200, 18 and 2; the
+//! first query also encodes the instruction, later ones find it cached). Peak memory: run
+//! it under `/usr/bin/time -v`.
 
 use std::f64::consts::PI;
 
@@ -14,6 +15,7 @@ fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().map_or(Ok(200), |a| a.parse())?;
     let radius: f64 = args.next().map_or(Ok(18.0), |a| a.parse())?;
+    let repeats: usize = args.next().map_or(Ok(2), |a| a.parse())?;
     let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir())?;
     let loaded = LoadedScene::load("examples/scenes/two_groups.json")?;
     let mut observation = Observation::from_scene(&loaded);
@@ -30,13 +32,25 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let instruction = &loaded.scene.instruction;
-    for _ in 0..2 {
+    for _ in 0..repeats {
         match pipeline.join_goal(&observation, instruction) {
             Ok(goal) => {
                 let t = goal.timing;
                 let big = goal.hypotheses.iter().filter(|h| h.members.len() > 24).count();
                 let members: usize = goal.hypotheses.iter().map(|h| h.members.len()).sum();
                 println!("candidates over 24 people (not ranked in a crowd): {big}; members in all: {members}");
+                if let Some(g) = goal.grounding {
+                    println!("grounding: {:?}, probability {:.3}", g.status, g.probability);
+                }
+                let scene_ids: Vec<u32> = loaded.scene.people.iter().map(|p| p.id).collect();
+                for (rank, h) in goal.hypotheses.iter().enumerate() {
+                    if h.members.iter().all(|m| scene_ids.contains(m)) && h.members.len() >= 2 && rank < 40 {
+                        println!("  rank {rank} score {:+.3}: {:?}", h.score, h.members);
+                    }
+                }
+                for h in goal.hypotheses.iter().take(3) {
+                    println!("  score {:+.3}: {:?}", h.score, h.members);
+                }
                 println!(
                     "{n} people: group {:?}, {} candidates; project {:.1} ms, hypotheses {:.1} ms, text {:.1} ms, ranking {:.1} ms, goal {:.1} ms, total {:.1} ms",
                     goal.group,

@@ -55,9 +55,10 @@ pub fn film(x: &Tensor, params: &Tensor, dim: usize, width: usize) -> Result<Ten
 /// # Errors
 /// candle's, for mismatched shapes.
 pub fn masked_mean(x: &Tensor, mask: &Tensor) -> Result<Tensor> {
-    let m = mask.unsqueeze(D::Minus1)?;
-    let sum = x.broadcast_mul(&m)?.sum(1)?;
-    let count = (m.sum(1)? + 1e-6)?;
+    // A batched product rather than a multiply and a sum over the middle axis: candle
+    // reduces a middle axis element by element, and this pool ran over every hypothesis.
+    let sum = mask.unsqueeze(1)?.matmul(&x.contiguous()?)?.squeeze(1)?;
+    let count = (mask.sum_keepdim(1)? + 1e-6)?;
     sum.broadcast_div(&count)
 }
 

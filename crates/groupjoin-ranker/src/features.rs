@@ -51,6 +51,37 @@ impl SceneFeatures {
         self.landmarks.len() / LANDMARK_FEATURES
     }
 
+    /// The people `indices` (token indices, in the order given) with every landmark's
+    /// geometry, for a local scene cut from this one: a person's features do not depend on
+    /// who else is in view. The label embeddings are not carried (`labels` is empty):
+    /// a local scene is scored from an encoding that already holds them. Indices must be
+    /// below `ids.len()`.
+    pub(crate) fn local_geometry(&self, indices: &[usize]) -> SceneFeatures {
+        SceneFeatures {
+            ids: indices.iter().map(|&i| self.ids[i]).collect(),
+            people: indices
+                .iter()
+                .flat_map(|&i| self.people[i * PERSON_FEATURES..(i + 1) * PERSON_FEATURES].iter().copied())
+                .collect(),
+            landmarks: self.landmarks.clone(),
+            labels: Vec::new(),
+        }
+    }
+
+    /// Each person's token index, by id (for [`SceneFeatures::member_indices_in`]).
+    pub(crate) fn token_index(&self) -> std::collections::HashMap<PersonId, usize> {
+        self.ids.iter().enumerate().map(|(i, &id)| (id, i)).collect()
+    }
+
+    /// As [`SceneFeatures::member_indices`], from a [`SceneFeatures::token_index`].
+    pub(crate) fn member_indices_in(
+        &self,
+        hypothesis: &[PersonId],
+        index: &std::collections::HashMap<PersonId, usize>,
+    ) -> Result<Vec<usize>> {
+        hypothesis.iter().map(|id| index.get(id).copied().ok_or(RankerError::UnknownMember { id: *id })).collect()
+    }
+
     /// Token indices of a hypothesis's members.
     ///
     /// # Errors

@@ -44,12 +44,21 @@ pub const UNRANKED: f32 = -2.0;
 /// the nearest member), up to [`LOCAL_CONTEXT`] people, as indices into `people`,
 /// ascending (so in `people`'s order).
 pub fn local_indices(people: &[Person], hypothesis: &[PersonId]) -> Vec<usize> {
-    let members: Vec<&Person> = people.iter().filter(|p| hypothesis.contains(&p.id)).collect();
-    let mut others: Vec<(f64, usize)> = people
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| !hypothesis.contains(&p.id))
-        .map(|(i, p)| (members.iter().map(|m| (m.position - p.position).norm()).fold(f64::INFINITY, f64::min), i))
+    let members: Vec<usize> = (0..people.len()).filter(|&i| hypothesis.contains(&people[i].id)).collect();
+    local_set(people, &members)
+}
+
+/// [`local_indices`] with the members given as indices into `people`.
+fn local_set(people: &[Person], members: &[usize]) -> Vec<usize> {
+    let mut is_member = vec![false; people.len()];
+    members.iter().for_each(|&m| is_member[m] = true);
+    let mut others: Vec<(f64, usize)> = (0..people.len())
+        .filter(|&i| !is_member[i])
+        // Squared distances order the same and spare a root per pair.
+        .map(|i| {
+            let p = people[i].position;
+            (members.iter().map(|&m| (people[m].position - p).norm_squared()).fold(f64::INFINITY, f64::min), i)
+        })
         .collect();
     let room = LOCAL_CONTEXT.saturating_sub(members.len());
     if others.len() > room {
@@ -57,7 +66,7 @@ pub fn local_indices(people: &[Person], hypothesis: &[PersonId]) -> Vec<usize> {
         others.truncate(room);
     }
     let mut keep: Vec<usize> = others.into_iter().map(|(_, i)| i).collect();
-    keep.extend(people.iter().enumerate().filter(|(_, p)| hypothesis.contains(&p.id)).map(|(i, _)| i));
+    keep.extend_from_slice(members);
     keep.sort_unstable();
     keep
 }
@@ -85,6 +94,7 @@ pub fn rank_local(
     let ranked: Vec<usize> = (0..hypotheses.len()).filter(|&i| hypotheses[i].len() <= MAX_CROWD_GROUP).collect();
     // The scene pass once: person tokens do not attend to one another there.
     let full = features::scene_features(scene, cfg.scale, cfg.text_dim)?;
+    let token_of = full.token_index();
     let batch = features::scene_batch(&[&full], &[text], cfg.text_dim, &device)?;
     let persons = batch.people.dim(1)?;
     let landmarks = batch.landmarks.dim(1)?;
@@ -97,11 +107,14 @@ pub fn rank_local(
         let mut feats: Vec<SceneFeatures> = Vec::with_capacity(indices.len());
         let (mut members, mut sets) = (Vec::with_capacity(indices.len()), Vec::with_capacity(indices.len()));
         for &i in indices {
-            let set = local_indices(scene.people, &hypotheses[i]);
-            let people: Vec<Person> = set.iter().map(|&k| scene.people[k]).collect();
-            let f = features::scene_features(&SceneInput { people: &people, ..*scene }, cfg.scale, cfg.text_dim)?;
-            members.push(f.member_indices(&hypotheses[i])?);
-            feats.push(f);
+            // The members' token indices in the whole scene, in the hypothesis's order.
+            let whole = full.member_indices_in(&hypotheses[i], &token_of)?;
+            let mut sorted = whole.clone();
+            sorted.sort_unstable();
+            let set = local_set(scene.people, &sorted);
+            // `set` is ascending and holds every member.
+            members.push(whole.iter().map(|m| set.binary_search(m).unwrap_or_default()).collect::<Vec<_>>());
+            feats.push(full.local_geometry(&set));
             sets.push(set);
         }
         let enc = encoded.local(&sets, persons)?;
@@ -197,6 +210,55 @@ mod tests {
         let (alone, crowded) = (rank(&near), rank(&all));
         for (a, b) in alone.iter().zip(&crowded) {
             assert!((a - b).abs() < 1e-5, "{alone:?} vs {crowded:?}");
+        }
+    }
+
+    #[test]
+    fn local_scenes_of_a_crowd_score_as_their_gathered_tokens_do() {
+        // The shared readout never builds per-hypothesis keys and values for local scenes
+        // (it works through the crowd's tokens); it must give what the gathered local
+        // scenes give, with padding (sets of unequal size) and rows in any order.
+        let cfg = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
+        assert_eq!(cfg.readout, Readout::Shared);
+        let model = seeded_model(&cfg, 7);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let people: Vec<Person> = (0..45)
+            .map(|i| {
+                let at = Point2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+                Person::new(i, at, (i % 5 != 0).then(|| rng.random_range(-3.0..3.0)))
+            })
+            .collect();
+        let label: Vec<f32> = (0..cfg.text_dim).map(|_| rng.random_range(-0.1..0.1)).collect();
+        let landmarks = [LandmarkInput { label_embedding: label, outline: vec![Point2::new(1.0, 2.0)] }];
+        let scene = SceneInput { robot: Pose2::new(0.5, -0.5, 0.3), people: &people, landmarks: &landmarks };
+        let text = TextFeatures::random(&mut rng, 5, cfg.text_dim);
+        let full = features::scene_features(&scene, cfg.scale, cfg.text_dim).unwrap();
+        let device = candle_core::Device::Cpu;
+        let batch = features::scene_batch(&[&full], &[&text], cfg.text_dim, &device).unwrap();
+        let encoded = model.encode(&batch).unwrap();
+        let hypotheses: [&[usize]; 3] = [&[0, 1, 2], &[10, 11], &[20, 30, 40, 44]];
+        let sets: Vec<Vec<usize>> = hypotheses.iter().map(|h| local_set(&people, h)).collect();
+        let sets = vec![sets[0][..12].to_vec(), sets[1].clone(), sets[2][..20].to_vec()];
+        let local = encoded.local(&sets, people.len()).unwrap();
+        let p = sets.iter().map(Vec::len).max().unwrap();
+        let rows = [2u32, 0, 1, 2];
+        let (mut membership, mut stats) = (Vec::new(), Vec::new());
+        for &r in &rows {
+            let f = full.local_geometry(&sets[r as usize]);
+            let m: Vec<usize> = (0..2).collect();
+            membership.extend(features::membership_row(&f, &m, p, 1));
+            stats.extend(features::hypothesis_features(&f, &m));
+        }
+        let membership = Tensor::from_vec(membership, (rows.len(), p + 1), &device).unwrap();
+        let stats = Tensor::from_vec(stats, (rows.len(), HYPOTHESIS_FEATURES), &device).unwrap();
+        let rows = Tensor::new(&rows, &device).unwrap();
+        let score = |enc: &crate::model::Encoded| {
+            let (s, t) = model.score(enc, &rows, &membership, &stats).unwrap();
+            (s.to_vec1::<f32>().unwrap(), t.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+        };
+        let (factorised, direct) = (score(&local), score(&local.materialised().unwrap()));
+        for (a, b) in factorised.0.iter().chain(&factorised.1).zip(direct.0.iter().chain(&direct.1)) {
+            assert!((a - b).abs() < 1e-5, "{factorised:?} vs {direct:?}");
         }
     }
 

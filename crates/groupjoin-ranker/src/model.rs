@@ -199,12 +199,20 @@ pub struct SceneBatch {
 /// What [`GeoEncoder::encode`] keeps of a scene for scoring its hypotheses.
 #[derive(Debug, Clone)]
 pub struct Encoded {
+    /// `(B, N, d)`; for local scenes cut from one encoding ([`Encoded::local`]), that
+    /// encoding's tokens `(M, d)`, which `index` points into.
     tokens: Tensor,
+    /// For local scenes: each token slot's row among `tokens`, `(B * N)`, so that what is
+    /// linear in a token is computed once per crowd member, not once per local copy; and
+    /// the distances `(M, M)` between those tokens.
+    index: Option<(Tensor, Tensor)>,
     distances: Tensor,
     token_mask: Tensor,
     positions: Tensor,
     facing: Tensor,
-    text: Tensor,
+    /// The group-text attention's keys and values of the instruction's tokens
+    /// `(B, T, d)` each: they do not depend on the hypothesis.
+    text_kv: (Tensor, Tensor),
     text_mask: Tensor,
     text_vec: Tensor,
     image: Tensor,
@@ -216,7 +224,8 @@ impl Encoded {
     /// every landmark slot. With [`Readout::PerHypothesis`] the scene pass attends to the
     /// instruction only, never token to token, so this equals encoding each local scene
     /// on its own, at the cost of one gather. With [`Readout::Shared`] the tokens keep
-    /// what they saw of their neighbours in the whole scene.
+    /// what they saw of their neighbours in the whole scene, and are not copied per local
+    /// scene: the readout works through the whole scene's tokens and the slots' indices.
     ///
     /// # Errors
     /// Candle's, for an encoding of more than one scene or an index out of range.
@@ -253,16 +262,37 @@ impl Encoded {
             t.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, w))
         };
         Ok(Encoded {
-            tokens: gather(&self.tokens)?,
+            tokens: self.tokens.squeeze(0)?,
             positions: gather(&self.positions)?,
             facing: gather(&self.facing)?,
             distances: Tensor::from_vec(distances, (n, k, k), device)?,
             token_mask: Tensor::from_vec(mask, (n, k), device)?,
-            text: self.text.index_select(&first, 0)?,
+            text_kv: (self.text_kv.0.index_select(&first, 0)?, self.text_kv.1.index_select(&first, 0)?),
             text_mask: self.text_mask.index_select(&first, 0)?,
             text_vec: self.text_vec.index_select(&first, 0)?,
             image: self.image.index_select(&first, 0)?,
+            index: Some((index, self.distances.squeeze(0)?)),
         })
+    }
+
+    /// The same local scenes with their tokens gathered and no crowd to point into, so
+    /// that the readout takes its direct path: for tests of the factorised one.
+    #[cfg(test)]
+    pub(crate) fn materialised(&self) -> Result<Encoded> {
+        let all = Tensor::arange(0u32, self.token_mask.dim(0)? as u32, self.tokens.device())?;
+        Ok(Encoded { tokens: self.row_tokens(&all)?, index: None, ..self.clone() })
+    }
+
+    /// The tokens `(R, N, d)` of the scenes `rows (R)`.
+    fn row_tokens(&self, rows: &Tensor) -> Result<Tensor> {
+        match &self.index {
+            None => self.tokens.index_select(rows, 0),
+            Some((index, _)) => {
+                let (b, n) = self.token_mask.dims2()?;
+                let d = self.tokens.dim(1)?;
+                self.tokens.index_select(index, 0)?.reshape((b, n, d))?.index_select(rows, 0)
+            }
+        }
     }
 }
 
@@ -287,14 +317,26 @@ impl Attention {
         })
     }
 
-    fn forward(&self, x: &Tensor, ctx: &Tensor, key_mask: &Tensor, bias: Option<&Tensor>) -> Result<Tensor> {
+    /// The keys and values of `ctx (B, M, d)`.
+    fn project(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
+        Ok((self.k.forward(ctx)?, self.v.forward(ctx)?))
+    }
+
+    /// Attention of `x (B, N, d)` over the projected context `(keys, values)`.
+    fn attend(
+        &self,
+        x: &Tensor,
+        (k, v): (&Tensor, &Tensor),
+        key_mask: &Tensor,
+        bias: Option<&Tensor>,
+    ) -> Result<Tensor> {
         let (b, n, d) = x.dims3()?;
-        let m = ctx.dim(1)?;
+        let m = k.dim(1)?;
         let (h, dh) = (self.heads, d / self.heads);
-        let split = |t: Tensor, len: usize| t.reshape((b, len, h, dh))?.transpose(1, 2)?.contiguous();
-        let q = split(self.q.forward(x)?, n)?;
-        let k = split(self.k.forward(ctx)?, m)?;
-        let v = split(self.v.forward(ctx)?, m)?;
+        let split = |t: &Tensor, len: usize| t.reshape((b, len, h, dh))?.transpose(1, 2)?.contiguous();
+        let q = split(&self.q.forward(x)?, n)?;
+        let k = split(k, m)?;
+        let v = split(v, m)?;
         let att = (q.matmul(&k.t()?)? / (dh as f64).sqrt())?;
         // Masked keys get a large negative logit; every row has at least one real key.
         let mask = ((key_mask - 1.0)? * 1e9)?.reshape((b, 1, 1, m))?;
@@ -346,6 +388,7 @@ impl Block {
         extra: Option<&Tensor>,
     ) -> Result<Tensor> {
         let h = self.norm1.forward(x)?;
+        let (k, v) = self.attention.project(ctx.unwrap_or(&h))?;
         let bias = match (&self.distance, distances) {
             (Some(w), Some(d)) => {
                 let (b, n, m) = d.dims3()?;
@@ -359,7 +402,25 @@ impl Block {
             (Some(a), Some(e)) => Some(a.broadcast_add(e)?),
             (a, e) => a.or_else(|| e.cloned()),
         };
-        let x = (x + self.attention.forward(&h, ctx.unwrap_or(&h), key_mask, bias.as_ref())?)?;
+        self.residual(x, &h, (&k, &v), key_mask, bias.as_ref())
+    }
+
+    /// As [`Block::forward`] over a context already projected by this block's attention
+    /// ([`Attention::project`]), without distances.
+    fn forward_projected(&self, x: &Tensor, kv: (&Tensor, &Tensor), key_mask: &Tensor) -> Result<Tensor> {
+        self.residual(x, &self.norm1.forward(x)?, kv, key_mask, None)
+    }
+
+    /// The block's attention of the normed `h` added to `x`, then the MLP.
+    fn residual(
+        &self,
+        x: &Tensor,
+        h: &Tensor,
+        kv: (&Tensor, &Tensor),
+        key_mask: &Tensor,
+        bias: Option<&Tensor>,
+    ) -> Result<Tensor> {
+        let x = (x + self.attention.attend(h, kv, key_mask, bias)?)?;
         let h = self.down.forward(&self.up.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?;
         x + h
     }
@@ -478,11 +539,12 @@ impl GeoEncoder {
         };
         Ok(Encoded {
             tokens,
+            index: None,
             distances: x.distances.clone(),
             token_mask,
             positions,
             facing,
-            text,
+            text_kv: self.group_text.attention.project(&text)?,
             text_mask: x.text_mask.clone(),
             text_vec,
             image,
@@ -499,7 +561,7 @@ impl GeoEncoder {
             Head::PerHypothesis { membership: embed, layers } => {
                 let mask = enc.token_mask.index_select(rows, 0)?;
                 let distances = enc.distances.index_select(rows, 0)?;
-                let mut h = enc.tokens.index_select(rows, 0)?.broadcast_add(&embed.forward(membership)?)?;
+                let mut h = enc.row_tokens(rows)?.broadcast_add(&embed.forward(membership)?)?;
                 for layer in layers {
                     h = layer.forward(&h, None, &mask, Some(&distances), None)?;
                 }
@@ -513,14 +575,16 @@ impl GeoEncoder {
                     positions: &enc.positions,
                     facing: &enc.facing,
                     distances: &enc.distances,
+                    index: enc.index.as_ref().map(|(i, _)| i),
+                    crowd_distances: enc.index.as_ref().map(|(_, d)| d),
                     scale: self.cfg.scale,
                 };
                 readout.forward(&input, rows, membership)?
             }
         };
-        let text = enc.text.index_select(rows, 0)?;
+        let (k, v) = (enc.text_kv.0.index_select(rows, 0)?, enc.text_kv.1.index_select(rows, 0)?);
         let text_mask = enc.text_mask.index_select(rows, 0)?;
-        let group = self.group_text.forward(&members.unsqueeze(1)?, Some(&text), &text_mask, None, None)?.squeeze(1)?;
+        let group = self.group_text.forward_projected(&members.unsqueeze(1)?, (&k, &v), &text_mask)?.squeeze(1)?;
         let params = self
             .film
             .forward(&self.film_hidden.forward(&Tensor::cat(&[&members, &everyone, &group, stats], 1)?)?.gelu_erf()?)?;

@@ -21,7 +21,7 @@ use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::{Embedding, Init, Linear, VarBuilder, embedding, linear, linear_no_bias};
 use groupjoin_nn::layers::{LayerNorm, masked_mean};
 
-use crate::model::{LANDMARK, MEMBER, MEMBERSHIP_CODES};
+use crate::model::{LANDMARK, MEMBER, MEMBERSHIP_CODES, PADDING};
 
 /// Per-hypothesis features of every token (listed in `token_features`).
 pub const TOKEN_FEATURES: usize = 6;
@@ -35,7 +35,8 @@ const FAR: f64 = 1.0;
 
 /// What the readout reads of an encoded scene, row-gathered per hypothesis.
 pub(crate) struct ReadoutInput<'a> {
-    /// `(B, N, d)` scene tokens after self-attention.
+    /// `(B, N, d)` scene tokens after self-attention; with `index`, the `(M, d)` tokens of
+    /// the one scene the local scenes were cut from.
     pub tokens: &'a Tensor,
     /// `(B, N)`, 1 for real tokens.
     pub token_mask: &'a Tensor,
@@ -45,6 +46,11 @@ pub(crate) struct ReadoutInput<'a> {
     pub facing: &'a Tensor,
     /// `(B, N, N)` distances in scale units.
     pub distances: &'a Tensor,
+    /// For local scenes cut from one encoding ([`crate::model::Encoded::local`]): each
+    /// token slot's row among `tokens`, `(B * N)`.
+    pub index: Option<&'a Tensor>,
+    /// With `index`: the distances `(M, M)` between the tokens of that one scene.
+    pub crowd_distances: Option<&'a Tensor>,
     /// The config's metres per unit.
     pub scale: f64,
 }
@@ -60,54 +66,97 @@ pub(crate) struct ReadoutInput<'a> {
 /// 5. the cosine between the token's facing and the members' mean facing (0 when either
 ///    is unknown).
 ///
+/// They are inputs, not learnt (no gradient flows into them), so they are computed in
+/// plain loops over the scene's numbers: as candle ops they took a dozen passes over
+/// `(R, N, N)` tensors per batch of hypotheses.
+///
 /// # Errors
 /// candle's, for mismatched shapes.
-pub(crate) fn token_features(
-    input: &ReadoutInput<'_>,
-    rows: &Tensor,
-    membership: &Tensor,
-    member: &Tensor,
-) -> Result<Tensor> {
-    let (r, n) = member.dims2()?;
-    let device = member.device();
-    let pos = input.positions.index_select(rows, 0)?;
-    let fac = input.facing.index_select(rows, 0)?;
-    let dist = input.distances.index_select(rows, 0)?;
-    let m3 = member.unsqueeze(2)?;
-    let count = (member.sum_keepdim(1)? + 1e-6)?;
-    let centroid = pos.broadcast_mul(&m3)?.sum(1)?.broadcast_div(&count)?;
-    let to = centroid.unsqueeze(1)?.broadcast_sub(&pos)?;
-    let to_centroid = (to.sqr()?.sum(2)? + 1e-12)?.sqrt()?;
-    let (c, s, known) = (fac.narrow(2, 0, 1)?, fac.narrow(2, 1, 1)?, fac.narrow(2, 2, 1)?);
-    let facing_dot =
-        |x: &Tensor, y: &Tensor| -> Result<Tensor> { (c.broadcast_mul(x)? + s.broadcast_mul(y)?)?.squeeze(2) };
-    let inward = facing_dot(&to.narrow(2, 0, 1)?, &to.narrow(2, 1, 1)?)?.div(&(&to_centroid + 1e-3)?)?;
-    // The members' mean facing, over those whose facing is known.
-    let known_members = known.broadcast_mul(&m3)?;
-    let mean_facing = Tensor::cat(&[&c, &s], 2)?.broadcast_mul(&known_members)?.sum(1)?;
-    let mean_facing = mean_facing.broadcast_div(&(mean_facing.sqr()?.sum_keepdim(1)?.sqrt()? + 1e-6)?)?.unsqueeze(1)?;
-    let alike = facing_dot(&mean_facing.narrow(2, 0, 1)?, &mean_facing.narrow(2, 1, 1)?)?;
-    // Neighbours are the other real people: landmarks, padding and the token itself are not.
-    let people = membership.lt(LANDMARK)?.to_dtype(DType::F32)?;
-    let not_self = (1.0 - Tensor::eye(n, DType::F32, device)?)?.unsqueeze(0)?;
-    let neighbours = people.unsqueeze(1)?.broadcast_mul(&not_self)?;
-    let nearest = dist
-        .broadcast_add(&((1.0 - member.unsqueeze(1)?.broadcast_mul(&not_self)?)? * 1e3)?)?
-        .min(2)?
-        .clamp(0.0, FAR)?;
-    let mut columns = vec![nearest];
-    for width in NEIGHBOURHOODS_M {
-        let k = input.scale / width;
-        let w = ((&dist * k)?.sqr()? * -0.5)?.exp()?.mul(&neighbours)?;
-        let share = w.matmul(&m3)?.squeeze(2)?.div(&(w.sum(2)? + 1e-3)?)?;
-        columns.push(share);
+pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership: &Tensor) -> Result<Tensor> {
+    let (r, n) = membership.dims2()?;
+    let codes: Vec<u32> = membership.flatten_all()?.to_vec1()?;
+    let rows: Vec<u32> = rows.to_vec1()?;
+    let pos: Vec<f32> = input.positions.flatten_all()?.to_vec1()?;
+    let fac: Vec<f32> = input.facing.flatten_all()?.to_vec1()?;
+    let widths = NEIGHBOURHOODS_M.map(|w| (input.scale / w) as f32);
+    let gauss = |d: f32| widths.map(|k| (-0.5 * (d * k).powi(2)).exp());
+    let mut out = vec![0f32; r * n * TOKEN_FEATURES];
+    let rows = rows.iter().zip(codes.chunks(n)).zip(out.chunks_mut(n * TOKEN_FEATURES));
+    match (input.index, input.crowd_distances) {
+        // Local scenes of one crowd: every pair's weights once, looked up per hypothesis.
+        (Some(index), Some(crowd)) => {
+            let index: Vec<u32> = index.to_vec1()?;
+            let m = crowd.dim(0)?;
+            let pairs: Vec<(f32, [f32; 2])> =
+                crowd.flatten_all()?.to_vec1::<f32>()?.into_iter().map(|d| (d, gauss(d))).collect();
+            for ((&b, code), out) in rows {
+                let b = b as usize;
+                let slot = &index[b * n..][..n];
+                let pair = |i: usize, j: usize| pairs[slot[i] as usize * m + slot[j] as usize];
+                let scene = (&pos[b * n * 2..][..n * 2], &fac[b * n * 3..][..n * 3]);
+                hypothesis_token_features(code, scene, pair, out);
+            }
+        }
+        _ => {
+            let dist: Vec<f32> = input.distances.flatten_all()?.to_vec1()?;
+            for ((&b, code), out) in rows {
+                let b = b as usize;
+                let dist = &dist[b * n * n..][..n * n];
+                let pair = |i: usize, j: usize| (dist[i * n + j], gauss(dist[i * n + j]));
+                let scene = (&pos[b * n * 2..][..n * 2], &fac[b * n * 3..][..n * 3]);
+                hypothesis_token_features(code, scene, pair, out);
+            }
+        }
     }
-    columns.push(to_centroid.clamp(0.0, 2.0 * FAR)?);
-    columns.push(inward.mul(&known.squeeze(2)?)?);
-    columns.push(alike.mul(&known.squeeze(2)?)?);
-    let f = Tensor::stack(&columns, 2)?;
-    debug_assert_eq!(f.dims3()?, (r, n, TOKEN_FEATURES));
-    Ok(f)
+    Tensor::from_vec(out, (r, n, TOKEN_FEATURES), membership.device())
+}
+
+/// [`token_features`] of one hypothesis: its membership codes `(N)`, its scene's
+/// positions `(N, 2)` and facings `(N, 3)`, and `pair(i, j)`, the distance between
+/// tokens `i` and `j` with its Gaussian weight at each of [`NEIGHBOURHOODS_M`]; into
+/// `out (N, 6)`. Padding tokens keep zeros.
+fn hypothesis_token_features(
+    code: &[u32],
+    (pos, fac): (&[f32], &[f32]),
+    pair: impl Fn(usize, usize) -> (f32, [f32; 2]),
+    out: &mut [f32],
+) {
+    let n = code.len();
+    let member = |i: usize| code[i] == MEMBER;
+    let count = (0..n).filter(|&i| member(i)).count() as f32;
+    let (mut cx, mut cy, mut fx, mut fy) = (0f32, 0f32, 0f32, 0f32);
+    for i in (0..n).filter(|&i| member(i)) {
+        (cx, cy) = (cx + pos[2 * i], cy + pos[2 * i + 1]);
+        (fx, fy) = (fx + fac[3 * i] * fac[3 * i + 2], fy + fac[3 * i + 1] * fac[3 * i + 2]);
+    }
+    let (cx, cy) = (cx / (count + 1e-6), cy / (count + 1e-6));
+    let norm = (fx * fx + fy * fy).sqrt() + 1e-6;
+    let (fx, fy) = (fx / norm, fy / norm);
+    for (i, f) in out.chunks_mut(TOKEN_FEATURES).enumerate().filter(|(i, _)| code[*i] != PADDING) {
+        let mut nearest = FAR as f32;
+        let mut share = [(0f32, 0f32); 2];
+        for j in (0..n).filter(|&j| j != i && code[j] < LANDMARK) {
+            let (d, w) = pair(i, j);
+            if member(j) {
+                nearest = nearest.min(d);
+            }
+            for ((num, den), w) in share.iter_mut().zip(w) {
+                *den += w;
+                if member(j) {
+                    *num += w;
+                }
+            }
+        }
+        let (tx, ty) = (cx - pos[2 * i], cy - pos[2 * i + 1]);
+        let to_centroid = (tx * tx + ty * ty + 1e-12).sqrt();
+        let (c, s, known) = (fac[3 * i], fac[3 * i + 1], fac[3 * i + 2]);
+        f[0] = nearest;
+        f[1] = share[0].0 / (share[0].1 + 1e-3);
+        f[2] = share[1].0 / (share[1].1 + 1e-3);
+        f[3] = to_centroid.min(2.0 * FAR as f32);
+        f[4] = (c * tx + s * ty) / (to_centroid + 1e-3) * known;
+        f[5] = (c * fx + s * fy) * known;
+    }
 }
 
 /// The readout: membership-carrying keys and values, queries from the members' mean.
@@ -156,6 +205,13 @@ impl SharedReadout {
 
     /// `(members (R, d), everyone (R, d))` for the hypotheses `rows (R)` / `membership
     /// (R, N)` of the scenes in `input`.
+    ///
+    /// Each token's key and value is a projection of its scene token plus the membership
+    /// code's vector plus a linear map of the [`token_features`]: the scene part is linear
+    /// in the token, so it is projected once per scene, and the per-hypothesis part is one
+    /// product of the codes and features `(R, N, 10)`. Local scenes cut from one crowd
+    /// ([`ReadoutInput::index`]) never build per-hypothesis keys and values at all
+    /// ([`SharedReadout::attend_factorised`]).
     pub(crate) fn forward(
         &self,
         input: &ReadoutInput<'_>,
@@ -164,38 +220,129 @@ impl SharedReadout {
     ) -> Result<(Tensor, Tensor)> {
         let member = membership.eq(MEMBER)?.to_dtype(DType::F32)?;
         let mask = input.token_mask.index_select(rows, 0)?;
-        let tokens = input.tokens.index_select(rows, 0)?;
-        let (members, everyone) = (masked_mean(&tokens, &member)?, masked_mean(&tokens, &mask)?);
-        let features = token_features(input, rows, membership, &member)?;
-        // Linear in the scene token: its projections are made once per scene.
-        let scene = self.norm.forward(input.tokens)?;
-        let k = ((self.k.forward(&scene)?.index_select(rows, 0)? + self.membership_k.forward(membership)?)?
-            + self.features_k.forward(&features)?)?;
-        let v = ((self.v.forward(&scene)?.index_select(rows, 0)? + self.membership_v.forward(membership)?)?
-            + self.features_v.forward(&features)?)?;
-        let q = self
-            .q
-            .forward(&self.query_norm.forward(&members)?)?
-            .unsqueeze(1)?
-            .broadcast_add(&self.queries.unsqueeze(0)?)?;
-        let (r, n, d) = k.dims3()?;
-        let nq = q.dim(1)?;
-        let (h, dh) = (self.heads, d / self.heads);
-        let split = |t: &Tensor, len: usize| t.reshape((r, len, h, dh))?.transpose(1, 2)?.contiguous();
-        let att = (split(&q, nq)?.matmul(&split(&k, n)?.t()?)? / (dh as f64).sqrt())?;
-        let att = att.broadcast_add(&((&mask - 1.0)? * 1e9)?.reshape((r, 1, 1, n))?)?;
-        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
-        let read = att.matmul(&split(&v, n)?)?.transpose(1, 2)?.reshape((r, nq * d))?;
+        let (r, n) = membership.dims2()?;
+        let codes = Tensor::eye(MEMBERSHIP_CODES, DType::F32, membership.device())?
+            .index_select(&membership.flatten_all()?, 0)?
+            .reshape((r, n, MEMBERSHIP_CODES))?;
+        let per = Tensor::cat(&[&codes, &token_features(input, rows, membership)?], 2)?;
+        let per_kv = Tensor::cat(
+            &[
+                &Tensor::cat(&[self.membership_k.embeddings(), self.membership_v.embeddings()], 1)?,
+                &Tensor::cat(&[self.features_k.weight(), self.features_v.weight()], 0)?.t()?,
+            ],
+            0,
+        )?;
+        // Keys and values of the scene tokens in one product (both layers have biases).
+        let biases: Option<Vec<Tensor>> = [&self.k, &self.v].iter().map(|l| l.bias().cloned()).collect();
+        let scene_kv = Linear::new(
+            Tensor::cat(&[self.k.weight(), self.v.weight()], 0)?,
+            biases.map(|b| Tensor::cat(&b, 0)).transpose()?,
+        )
+        .forward(&self.norm.forward(input.tokens)?)?;
+        let d = self.queries.dim(1)?;
+        let (members, everyone, read) = match input.index {
+            None => {
+                let tokens = input.tokens.index_select(rows, 0)?;
+                let (members, everyone) = (masked_mean(&tokens, &member)?, masked_mean(&tokens, &mask)?);
+                let kv = (scene_kv.index_select(rows, 0)? + per.broadcast_matmul(&per_kv)?)?;
+                let q = self.queries_of(&members)?;
+                let read = self.attend(&q, (&kv.narrow(2, 0, d)?, &kv.narrow(2, d, d)?), &mask)?;
+                (members, everyone, read)
+            }
+            Some(index) => {
+                let slots = local_slots(index, rows, n)?;
+                let pool = |w: &Tensor| -> Result<Tensor> {
+                    let m = input.tokens.dim(0)?;
+                    let spread = Tensor::zeros((r, m), DType::F32, w.device())?.scatter_add(&slots, w, 1)?;
+                    spread.matmul(input.tokens)?.broadcast_div(&(w.sum_keepdim(1)? + 1e-6)?)
+                };
+                let (members, everyone) = (pool(&member)?, pool(&mask)?);
+                let q = self.queries_of(&members)?;
+                let read = self.attend_factorised(&q, &scene_kv, (&per, &per_kv), &slots, &mask)?;
+                (members, everyone, read)
+            }
+        };
         let x = (members + self.o.forward(&read)?)?;
         let x = (&x + self.down.forward(&self.up.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?)?;
         Ok((x, everyone))
     }
+
+    /// The queries `(R, nq, d)`: the members' mean token, projected, plus each learned
+    /// offset.
+    fn queries_of(&self, members: &Tensor) -> Result<Tensor> {
+        self.q.forward(&self.query_norm.forward(members)?)?.unsqueeze(1)?.broadcast_add(&self.queries.unsqueeze(0)?)
+    }
+
+    /// Multi-head attention of the queries `q (R, nq, d)` over the keys and values
+    /// `(R, N, d)` with the key mask `(R, N)`: the read `(R, nq * d)`.
+    fn attend(&self, q: &Tensor, (k, v): (&Tensor, &Tensor), mask: &Tensor) -> Result<Tensor> {
+        let (r, n, d) = k.dims3()?;
+        let nq = q.dim(1)?;
+        let (h, dh) = (self.heads, d / self.heads);
+        let split = |t: &Tensor, len: usize| t.reshape((r, len, h, dh))?.transpose(1, 2)?.contiguous();
+        let att = (split(q, nq)?.matmul(&split(k, n)?.t()?)? / (dh as f64).sqrt())?;
+        let att = att.broadcast_add(&((mask - 1.0)? * 1e9)?.reshape((r, 1, 1, n))?)?;
+        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
+        att.matmul(&split(v, n)?)?.transpose(1, 2)?.reshape((r, nq * d))
+    }
+
+    /// [`SharedReadout::attend`] for local scenes cut from one crowd, without building
+    /// the keys and values `(R, N, d)`: slot `j` of hypothesis `r` holds crowd token
+    /// `slots[r, j]`, and its key is `K[slots[r, j]] + per[r, j] W`. So a query's logits
+    /// are its products with every crowd token's key, gathered at the slots, plus its
+    /// product with `W` applied to the slot's codes and features; and the read is the
+    /// attention scattered back onto the crowd's tokens times their values, plus the
+    /// attention-weighted codes and features times `W`. The same numbers, with work per
+    /// hypothesis of `crowd + slots x 10` per query instead of `slots x d`.
+    fn attend_factorised(
+        &self,
+        q: &Tensor,
+        scene_kv: &Tensor,
+        (per, per_kv): (&Tensor, &Tensor),
+        slots: &Tensor,
+        mask: &Tensor,
+    ) -> Result<Tensor> {
+        let (r, nq, d) = q.dims3()?;
+        let (m, n, c) = (scene_kv.dim(0)?, slots.dim(1)?, per.dim(2)?);
+        let (h, dh) = (self.heads, d / self.heads);
+        // Heads first: `(h, R * nq, dh)` against `(h, dh, M)` crowd keys.
+        let qh = q.reshape((r * nq, h, dh))?.transpose(0, 1)?.contiguous()?;
+        let heads = |t: &Tensor, len: usize| t.reshape((len, h, dh))?.transpose(0, 1)?.contiguous();
+        let (ks, vs) = (heads(&scene_kv.narrow(1, 0, d)?, m)?, heads(&scene_kv.narrow(1, d, d)?, m)?);
+        // `(h, c, dh)` slices of the codes-and-features map.
+        let per_heads = |t: &Tensor| t.reshape((c, h, dh))?.transpose(0, 1)?.contiguous();
+        let (wk, wv) = (per_heads(&per_kv.narrow(1, 0, d)?)?, per_heads(&per_kv.narrow(1, d, d)?)?);
+        let index = slots.unsqueeze(1)?.broadcast_as((r, nq, n))?.reshape((1, r * nq, n))?;
+        let index = index.broadcast_as((h, r * nq, n))?.contiguous()?;
+        let scene = qh.matmul(&ks.t()?)?.gather(&index, 2)?;
+        // `(R, h * nq, c)` query maps against `(R, c, N)` slot codes and features.
+        let qw = qh.matmul(&wk.t()?)?.reshape((h, r, nq, c))?.permute((1, 0, 2, 3))?.reshape((r, h * nq, c))?;
+        let own = qw.matmul(&per.t()?.contiguous()?)?.reshape((r, h, nq, n))?.permute((1, 0, 2, 3))?;
+        let att = ((scene + own.reshape((h, r * nq, n))?)? / (dh as f64).sqrt())?;
+        let masked = ((mask - 1.0)? * 1e9)?.unsqueeze(1)?.broadcast_as((r, nq, n))?.reshape((1, r * nq, n))?;
+        let att = candle_nn::ops::softmax(&att.broadcast_add(&masked)?, D::Minus1)?;
+        let spread = Tensor::zeros((h, r * nq, m), DType::F32, q.device())?.scatter_add(&index, &att, 2)?;
+        let from_scene = spread.matmul(&vs)?;
+        let att_r = att.reshape((h, r, nq, n))?.permute((1, 0, 2, 3))?.reshape((r, h * nq, n))?;
+        let weighted = att_r.matmul(&per.contiguous()?)?.reshape((r, h, nq, c))?.permute((1, 0, 2, 3))?;
+        let from_own = weighted.reshape((h, r * nq, c))?.matmul(&wv)?;
+        // `(h, R * nq, dh)` -> `(R, nq, h, dh)` -> `(R, nq * d)`.
+        (from_scene + from_own)?.reshape((h, r, nq, dh))?.permute((1, 2, 0, 3))?.reshape((r, nq * d))
+    }
+}
+
+/// The crowd token of every slot of the hypotheses `rows (R)`: `(R, N)` u32, from each
+/// local scene's slots `index (B * N)`.
+fn local_slots(index: &Tensor, rows: &Tensor, n: usize) -> Result<Tensor> {
+    let index: Vec<u32> = index.to_vec1()?;
+    let slots: Vec<u32> = rows.to_vec1::<u32>()?.iter().flat_map(|&b| index[b as usize * n..][..n].to_vec()).collect();
+    Tensor::from_vec(slots, (rows.dim(0)?, n), rows.device())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{NON_MEMBER, PADDING};
+    use crate::model::NON_MEMBER;
     use candle_core::Device;
 
     /// Three people in a row along x, 1 m apart, in 4 m units; the first two face +x,
@@ -228,12 +375,13 @@ mod tests {
             positions: &positions,
             facing: &facing,
             distances: &distances,
+            index: None,
+            crowd_distances: None,
             scale: 4.0,
         };
         let rows = Tensor::zeros(1, DType::U32, &device).unwrap();
         let membership = Tensor::new(&[[MEMBER, MEMBER, NON_MEMBER, LANDMARK, PADDING]], &device).unwrap();
-        let member = membership.eq(MEMBER).unwrap().to_dtype(DType::F32).unwrap();
-        let f: Vec<Vec<Vec<f32>>> = token_features(&input, &rows, &membership, &member).unwrap().to_vec3().unwrap();
+        let f: Vec<Vec<Vec<f32>>> = token_features(&input, &rows, &membership).unwrap().to_vec3().unwrap();
         let f = &f[0];
         // The features keep small guards against division by zero: hence the tolerance.
         let close = |a: f32, b: f64| (f64::from(a) - b).abs() < 1e-2;
