@@ -110,6 +110,14 @@ pub enum ObservationProblem {
     /// A box was given but the observation has no RGB-D frame.
     #[error("is a box but the observation has no RGB-D frame")]
     NoRgbd,
+    /// The colour image does not have one pixel per depth pixel.
+    #[error("has {found} pixels; the depth image has {expected}")]
+    ImageSize {
+        /// The depth image's pixel count.
+        expected: usize,
+        /// The colour image's.
+        found: usize,
+    },
     /// Fewer than two people: no group to join.
     #[error("{count} people in view: a group needs two")]
     TooFewPeople {

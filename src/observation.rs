@@ -122,7 +122,8 @@ impl Observation {
 
     /// With the colour image of the RGB-D frame (row-major, the depth image's size), so
     /// that instructions naming people by their clothing can be grounded. No effect on an
-    /// observation without a frame.
+    /// observation without a frame. An image of another size is refused when the
+    /// observation is used ([`Observation::place`], [`crate::Pipeline::join_goal`]).
     pub fn with_rgb(mut self, rgb: Vec<[u8; 3]>) -> Self {
         if let Some(frame) = self.rgbd.as_mut() {
             frame.rgb = Some(rgb);
@@ -233,9 +234,9 @@ impl Observation {
     /// unique ids), and every landmark.
     ///
     /// # Errors
-    /// [`JoinError::Observation`] naming the field: `robot`, `robot_radius`,
-    /// `people[i]` (also for a box that holds no usable depth), `landmarks[i].label`,
-    /// `landmarks[i].outline`.
+    /// [`JoinError::Observation`] naming the field: `robot`, `robot_radius`, `rgbd.rgb`
+    /// (a colour image not of the depth image's size), `people[i]` (also for a box that
+    /// holds no usable depth), `landmarks[i].label`, `landmarks[i].outline`.
     pub fn place(&self) -> Result<Vec<Person>> {
         use ObservationProblem as P;
         if !self.robot.is_finite() {
@@ -243,6 +244,13 @@ impl Observation {
         }
         if !(self.robot_radius.is_finite() && self.robot_radius > 0.0) {
             return Err(JoinError::observation("robot_radius", P::NotPositive { value: self.robot_radius }));
+        }
+        // A mis-sized colour image would leave every person's colour unread, silently.
+        if let Some(Rgbd { depth, rgb: Some(rgb), .. }) = &self.rgbd {
+            let expected = depth.width() as usize * depth.height() as usize;
+            if rgb.len() != expected {
+                return Err(JoinError::observation("rgbd.rgb", P::ImageSize { expected, found: rgb.len() }));
+            }
         }
         let mut out: Vec<Person> = Vec::with_capacity(self.people.len());
         for (i, d) in self.people.iter().enumerate() {

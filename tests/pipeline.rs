@@ -127,6 +127,14 @@ fn caller_errors_are_reported_not_panicked() {
     let mut boxed = obs.clone();
     boxed.people.push(Detection::Boxed { id: 99, bbox: BBox::from_array([0.0, 0.0, 10.0, 10.0]), yaw: None });
     assert!(err(p.join_goal(&boxed, &text)).contains("no RGB-D frame"));
+    // A colour image that is not the depth image's size would leave every colour unread.
+    let (mut framed, framed_text) = load("queue_coffee_rgbd");
+    assert!(p.join_goal(&framed, &framed_text).is_ok());
+    framed.rgbd.as_mut().and_then(|f| f.rgb.as_mut()).expect("the sample has a colour image").pop();
+    assert_eq!(
+        err(p.join_goal(&framed, &framed_text)),
+        "observation: rgbd.rgb: has 307199 pixels; the depth image has 307200"
+    );
     assert_eq!(
         err(p.join_goal(&obs.clone().with_robot_radius(-1.0), &text)),
         "observation: robot_radius: -1 is not a positive number of metres"

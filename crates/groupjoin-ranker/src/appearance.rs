@@ -223,7 +223,9 @@ impl AppearanceModel {
     /// [`AppearanceConfig::named_colour`] ignore it.
     ///
     /// # Errors
-    /// [`RankerError::EmbeddingWidth`] for an embedding of the wrong width, candle's.
+    /// [`RankerError::EmbeddingWidth`] for an embedding of the wrong width,
+    /// [`RankerError::Colour`] for a colour that is not finite (it would make every match
+    /// NaN), candle's.
     pub fn read(
         &self,
         embedding: &[f32],
@@ -233,6 +235,13 @@ impl AppearanceModel {
         if embedding.len() != self.cfg.text_dim {
             let (expected, found) = (self.cfg.text_dim, embedding.len());
             return Err(RankerError::EmbeddingWidth { what: "instruction".to_owned(), expected, found });
+        }
+        let finite = |c: &[f32; 3]| c.iter().all(|v| v.is_finite());
+        if named.is_some_and(|c| !finite(&c)) {
+            return Err(RankerError::Colour { what: "named".to_owned() });
+        }
+        if let Some(i) = colours.iter().position(|c| c.is_some_and(|c| !finite(&c))) {
+            return Err(RankerError::Colour { what: format!("colours[{i}]") });
         }
         let device = groupjoin_nn::device();
         let text = Tensor::from_slice(embedding, (1, self.cfg.text_dim), &device)?;
@@ -524,6 +533,21 @@ mod tests {
         let bad = AppearanceConfig { nobody_below: Some(1.5), ..tiny(false) };
         let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &groupjoin_nn::device());
         assert!(matches!(AppearanceModel::new(&bad, vb), Err(RankerError::AppearanceConfig { field: "nobody_below" })));
+    }
+
+    #[test]
+    fn colours_that_are_not_finite_are_refused_by_name() {
+        let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &groupjoin_nn::device());
+        let model = AppearanceModel::new(&tiny(true), vb).unwrap();
+        let text = [0.0f32; 6];
+        let fine = [Some([0.2, 0.4, 0.6]), None];
+        assert!(model.read(&text, Some([0.9, 0.1, 0.1]), &fine).is_ok());
+        let what = |r: Result<AppearanceCue>| match r {
+            Err(RankerError::Colour { what }) => what,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(what(model.read(&text, Some([f32::NAN, 0.1, 0.1]), &fine)), "named");
+        assert_eq!(what(model.read(&text, None, &[None, Some([0.1, f32::INFINITY, 0.1])])), "colours[1]");
     }
 
     #[test]

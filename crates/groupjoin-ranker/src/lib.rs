@@ -109,6 +109,12 @@ pub enum RankerError {
         /// The embedding's length.
         found: usize,
     },
+    /// A colour given to the appearance cue is not three finite channels.
+    #[error("{what}: the colour is not three finite channels")]
+    Colour {
+        /// `named` (the instruction's colour) or `colours[i]`.
+        what: String,
+    },
     /// An instruction has no tokens.
     #[error("ranker input: an instruction has no tokens")]
     EmptyInstruction,
