@@ -32,25 +32,14 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let instruction = &loaded.scene.instruction;
-    for _ in 0..repeats {
+    let scene_ids: Vec<u32> = loaded.scene.people.iter().map(|p| p.id).collect();
+    for query in 0..repeats {
         match pipeline.join_goal(&observation, instruction) {
             Ok(goal) => {
+                if query == 0 {
+                    describe(&goal, &scene_ids);
+                }
                 let t = goal.timing;
-                let big = goal.hypotheses.iter().filter(|h| h.members.len() > 24).count();
-                let members: usize = goal.hypotheses.iter().map(|h| h.members.len()).sum();
-                println!("candidates over 24 people (not ranked in a crowd): {big}; members in all: {members}");
-                if let Some(g) = goal.grounding {
-                    println!("grounding: {:?}, probability {:.3}", g.status, g.probability);
-                }
-                let scene_ids: Vec<u32> = loaded.scene.people.iter().map(|p| p.id).collect();
-                for (rank, h) in goal.hypotheses.iter().enumerate() {
-                    if h.members.iter().all(|m| scene_ids.contains(m)) && h.members.len() >= 2 && rank < 40 {
-                        println!("  rank {rank} score {:+.3}: {:?}", h.score, h.members);
-                    }
-                }
-                for h in goal.hypotheses.iter().take(3) {
-                    println!("  score {:+.3}: {:?}", h.score, h.members);
-                }
                 println!(
                     "{n} people: group {:?}, {} candidates; project {:.1} ms, hypotheses {:.1} ms, text {:.1} ms, ranking {:.1} ms, goal {:.1} ms, total {:.1} ms",
                     goal.group,
@@ -67,4 +56,21 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The verdict, the best candidates, and the best-ranked candidate made only of the
+/// sample scene's own people (the groups the instruction is about).
+fn describe(goal: &JoinGoal, scene_ids: &[u32]) {
+    let big = goal.hypotheses.iter().filter(|h| h.members.len() > 24).count();
+    println!("candidates over 24 people (not ranked in a crowd): {big}");
+    if let Some(g) = goal.grounding {
+        println!("grounding: {:?}, probability {:.3}", g.status, g.probability);
+    }
+    for h in goal.hypotheses.iter().take(3) {
+        println!("  score {:+.3}: {:?}", h.score, h.members);
+    }
+    let own = goal.hypotheses.iter().enumerate().find(|(_, h)| h.members.iter().all(|m| scene_ids.contains(m)));
+    if let Some((rank, h)) = own {
+        println!("best candidate of the sample scene's people: rank {rank}, score {:+.3}: {:?}", h.score, h.members);
+    }
 }

@@ -204,7 +204,8 @@ pub struct Encoded {
     tokens: Tensor,
     /// For local scenes: each token slot's row among `tokens`, `(B * N)`, so that what is
     /// linear in a token is computed once per crowd member, not once per local copy; and
-    /// the distances `(M, M)` between those tokens.
+    /// the distances `(M, M)` between those tokens. The instruction's and the image's
+    /// tensors then stay the one scene's (first axis 1): every local scene reads them.
     index: Option<(Tensor, Tensor)>,
     distances: Tensor,
     token_mask: Tensor,
@@ -256,7 +257,6 @@ impl Encoded {
         }
         let device = self.tokens.device();
         let index = Tensor::from_vec(index, n * k, device)?;
-        let first = Tensor::zeros(n, DType::U32, device)?;
         let gather = |t: &Tensor| -> Result<Tensor> {
             let w = t.dim(2)?;
             t.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, w))
@@ -267,10 +267,10 @@ impl Encoded {
             facing: gather(&self.facing)?,
             distances: Tensor::from_vec(distances, (n, k, k), device)?,
             token_mask: Tensor::from_vec(mask, (n, k), device)?,
-            text_kv: (self.text_kv.0.index_select(&first, 0)?, self.text_kv.1.index_select(&first, 0)?),
-            text_mask: self.text_mask.index_select(&first, 0)?,
-            text_vec: self.text_vec.index_select(&first, 0)?,
-            image: self.image.index_select(&first, 0)?,
+            text_kv: self.text_kv.clone(),
+            text_mask: self.text_mask.clone(),
+            text_vec: self.text_vec.clone(),
+            image: self.image.clone(),
             index: Some((index, self.distances.squeeze(0)?)),
         })
     }
@@ -279,8 +279,28 @@ impl Encoded {
     /// that the readout takes its direct path: for tests of the factorised one.
     #[cfg(test)]
     pub(crate) fn materialised(&self) -> Result<Encoded> {
-        let all = Tensor::arange(0u32, self.token_mask.dim(0)? as u32, self.tokens.device())?;
-        Ok(Encoded { tokens: self.row_tokens(&all)?, index: None, ..self.clone() })
+        let b = self.token_mask.dim(0)?;
+        let all = Tensor::arange(0u32, b as u32, self.tokens.device())?;
+        let one = Tensor::zeros(b, DType::U32, self.tokens.device())?;
+        let copies = |t: &Tensor| t.index_select(&one, 0);
+        Ok(Encoded {
+            tokens: self.row_tokens(&all)?,
+            index: None,
+            text_kv: (copies(&self.text_kv.0)?, copies(&self.text_kv.1)?),
+            text_mask: copies(&self.text_mask)?,
+            text_vec: copies(&self.text_vec)?,
+            image: copies(&self.image)?,
+            ..self.clone()
+        })
+    }
+
+    /// Which instruction and image each of the scenes `rows (R)` reads: its own, or for
+    /// local scenes the one crowd's.
+    fn context_rows(&self, rows: &Tensor) -> Result<Tensor> {
+        match self.index {
+            None => Ok(rows.clone()),
+            Some(_) => rows.zeros_like(),
+        }
     }
 
     /// The tokens `(R, N, d)` of the scenes `rows (R)`.
@@ -320,6 +340,23 @@ impl Attention {
     /// The keys and values of `ctx (B, M, d)`.
     fn project(&self, ctx: &Tensor) -> Result<(Tensor, Tensor)> {
         Ok((self.k.forward(ctx)?, self.v.forward(ctx)?))
+    }
+
+    /// Attention of `x (R, 1, d)`, one query per row, over one context shared by every row,
+    /// projected: `(keys, values)` `(M, d)` each with the key mask `(M)`. The same numbers
+    /// as [`Attention::attend`] over `R` copies of the context, as a product per head
+    /// instead of `R x heads` one-row products.
+    fn attend_shared(&self, x: &Tensor, (k, v): (&Tensor, &Tensor), key_mask: &Tensor) -> Result<Tensor> {
+        let (r, _, d) = x.dims3()?;
+        let m = k.dim(0)?;
+        let (h, dh) = (self.heads, d / self.heads);
+        let heads = |t: &Tensor, len: usize| t.reshape((len, h, dh))?.transpose(0, 1)?.contiguous();
+        let q = heads(&self.q.forward(x)?.squeeze(1)?, r)?;
+        let att = (q.matmul(&heads(k, m)?.t()?)? / (dh as f64).sqrt())?;
+        let att = att.broadcast_add(&((key_mask - 1.0)? * 1e9)?.reshape((1, 1, m))?)?;
+        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
+        let out = att.matmul(&heads(v, m)?)?.transpose(0, 1)?.reshape((r, 1, d))?;
+        self.o.forward(&out)
     }
 
     /// Attention of `x (B, N, d)` over the projected context `(keys, values)`.
@@ -411,6 +448,13 @@ impl Block {
         self.residual(x, &self.norm1.forward(x)?, kv, key_mask, None)
     }
 
+    /// As [`Block::forward_projected`] for one query per row `x (R, 1, d)` over one
+    /// context shared by every row ([`Attention::attend_shared`]).
+    fn forward_shared(&self, x: &Tensor, kv: (&Tensor, &Tensor), key_mask: &Tensor) -> Result<Tensor> {
+        let attended = self.attention.attend_shared(&self.norm1.forward(x)?, kv, key_mask)?;
+        self.mlp(&(x + attended)?)
+    }
+
     /// The block's attention of the normed `h` added to `x`, then the MLP.
     fn residual(
         &self,
@@ -420,9 +464,12 @@ impl Block {
         key_mask: &Tensor,
         bias: Option<&Tensor>,
     ) -> Result<Tensor> {
-        let x = (x + self.attention.attend(h, kv, key_mask, bias)?)?;
-        let h = self.down.forward(&self.up.forward(&self.norm2.forward(&x)?)?.gelu_erf()?)?;
-        x + h
+        self.mlp(&(x + self.attention.attend(h, kv, key_mask, bias)?)?)
+    }
+
+    /// The residual MLP.
+    fn mlp(&self, x: &Tensor) -> Result<Tensor> {
+        x + self.down.forward(&self.up.forward(&self.norm2.forward(x)?)?.gelu_erf()?)?
     }
 }
 
@@ -582,21 +629,44 @@ impl GeoEncoder {
                 readout.forward(&input, rows, membership)?
             }
         };
-        let (k, v) = (enc.text_kv.0.index_select(rows, 0)?, enc.text_kv.1.index_select(rows, 0)?);
-        let text_mask = enc.text_mask.index_select(rows, 0)?;
-        let group = self.group_text.forward_projected(&members.unsqueeze(1)?, (&k, &v), &text_mask)?.squeeze(1)?;
+        let context = enc.context_rows(rows)?;
+        let group = self.group_text_pass(enc, &context, &members)?;
         let params = self
             .film
             .forward(&self.film_hidden.forward(&Tensor::cat(&[&members, &everyone, &group, stats], 1)?)?.gelu_erf()?)?;
-        let image = enc.image.index_select(rows, 0)?;
+        let image = enc.image.index_select(&context, 0)?;
         let fused = self.fused_out.forward(&film(&image, &params, 1, self.cfg.embed_dim)?)?;
-        let text_vec = enc.text_vec.index_select(rows, 0)?;
+        let text_vec = enc.text_vec.index_select(&context, 0)?;
         let scores = (normalize(&fused)? * &text_vec)?.sum(1)?;
         let topology = self.topology_out.forward(
             &self.topology_hidden.forward(&Tensor::cat(&[&normalize(&fused)?, &text_vec, &members], 1)?)?.gelu_erf()?,
         )?;
         debug_assert_eq!(scores.dim(0)?, r);
         Ok((scores, topology))
+    }
+}
+
+impl GeoEncoder {
+    /// The group token `(R, d)`: the members' pool attending to the instruction of the
+    /// scene `context (R)` it reads. When every row reads one instruction (one scene
+    /// ranked, or local scenes of one crowd) the instruction is not copied per row.
+    fn group_text_pass(&self, enc: &Encoded, context: &Tensor, members: &Tensor) -> Result<Tensor> {
+        let rows = context;
+        let x = members.unsqueeze(1)?;
+        let read: Vec<u32> = rows.to_vec1()?;
+        let shared = read.first().filter(|&&r0| read.iter().all(|&r| r == r0)).copied();
+        let group = match shared {
+            Some(r0) => {
+                let one = |t: &Tensor| t.get(r0 as usize);
+                let (k, v, mask) = (one(&enc.text_kv.0)?, one(&enc.text_kv.1)?, one(&enc.text_mask)?);
+                self.group_text.forward_shared(&x, (&k, &v), &mask)?
+            }
+            None => {
+                let (k, v) = (enc.text_kv.0.index_select(rows, 0)?, enc.text_kv.1.index_select(rows, 0)?);
+                self.group_text.forward_projected(&x, (&k, &v), &enc.text_mask.index_select(rows, 0)?)?
+            }
+        };
+        group.squeeze(1)
     }
 }
 
