@@ -47,6 +47,14 @@ pub(crate) enum EvalCommand {
         /// seeded by --seed.
         #[arg(long)]
         typos: Option<f64>,
+        /// Add this many bystanders to every scene, facing anywhere, uniformly within
+        /// --crowd-radius of the robot and 0.6 m from everyone (seeded by --seed): the
+        /// grounding in a crowd.
+        #[arg(long)]
+        crowd: Option<usize>,
+        /// The radius the --crowd bystanders stand within, metres.
+        #[arg(long, default_value_t = 18.0)]
+        crowd_radius: f64,
         #[command(flatten)]
         generator: crate::generator::GeneratorArgs,
         #[command(flatten)]
@@ -152,9 +160,20 @@ pub(crate) fn run(command: EvalCommand) -> anyhow::Result<ExitCode> {
         EvalCommand::RecordedGrounding { recorded, seed, weights } => {
             crate::grounding::eval_recorded(&recorded, seed, &weights.ranker(), &weights.text())
         }
-        EvalCommand::Grounding { seed, count, robot_turn, count_instructions, typos, generator, weights } => {
+        EvalCommand::Grounding {
+            seed,
+            count,
+            robot_turn,
+            count_instructions,
+            typos,
+            crowd,
+            crowd_radius,
+            generator,
+            weights,
+        } => {
             let turn = crate::grounding::robot_turn(&robot_turn)?;
-            let variant = crate::grounding::Variant { counts: count_instructions, typos, generator: &generator };
+            let crowd = crowd.map(|n| (n, crowd_radius));
+            let variant = crate::grounding::Variant { counts: count_instructions, typos, crowd, generator: &generator };
             crate::grounding::eval_grounding(seed, count, turn, variant, &weights.ranker(), &weights.text())
         }
         EvalCommand::Appearance(args) => crate::appearance::eval_appearance(&args),

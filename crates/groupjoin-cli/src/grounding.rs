@@ -236,12 +236,48 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
     }
 }
 
+/// Adds `count` bystanders to every scene, each facing anywhere, uniformly within `radius`
+/// metres of the robot and at least 0.6 m from everyone (seeded; a scene too full for
+/// them all gets as many as 100 tries per bystander find room for).
+pub(crate) fn add_crowd(sims: &mut [Simulated], (count, radius): (usize, f64), seed: u64) {
+    use rand::RngExt;
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xC20D);
+    for s in sims.iter_mut() {
+        let robot = groupjoin::geometry::math::Point2::new(s.scene.robot.x, s.scene.robot.y);
+        let mut placed: Vec<_> = s.scene.people.iter().filter_map(|p| p.position()).collect();
+        let mut id = s.scene.people.iter().map(|p| p.id).max().map_or(0, |m| m + 1);
+        let mut added = 0;
+        for _ in 0..count * 100 {
+            if added == count {
+                break;
+            }
+            let (r, a) = (radius * rng.random::<f64>().sqrt(), std::f64::consts::TAU * rng.random::<f64>());
+            let p = robot + groupjoin::geometry::math::Vector2::new(r * a.cos(), r * a.sin());
+            if placed.iter().all(|q| (q - p).norm() >= 0.6) {
+                let yaw = Some(rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
+                s.scene.people.push(groupjoin::scene::PersonSpec {
+                    id,
+                    x: Some(p.x),
+                    y: Some(p.y),
+                    yaw,
+                    bbox: None,
+                    path: Vec::new(),
+                });
+                placed.push(p);
+                (id, added) = (id + 1, added + 1);
+            }
+        }
+    }
+}
+
 /// What `eval grounding` changes about its scenes.
 pub(crate) struct Variant<'a> {
     /// Count instructions only.
     pub(crate) counts: bool,
     /// Typing slips at this per-word rate.
     pub(crate) typos: Option<f64>,
+    /// Bystanders added to every scene, and the radius they stand within.
+    pub(crate) crowd: Option<(usize, f64)>,
     /// The generator.
     pub(crate) generator: &'a crate::generator::GeneratorArgs,
 }
@@ -250,7 +286,7 @@ pub(crate) fn eval_grounding(
     seed: u64,
     count: usize,
     turn: Option<f64>,
-    Variant { counts, typos, generator }: Variant<'_>,
+    Variant { counts, typos, crowd, generator }: Variant<'_>,
     ranker_dir: &Path,
     text: &Path,
 ) -> anyhow::Result<ExitCode> {
@@ -277,6 +313,19 @@ pub(crate) fn eval_grounding(
     }
     if let Some(turn) = turn {
         turn_robots(&mut sims, turn);
+    }
+    if let Some(crowd) = crowd {
+        anyhow::ensure!(
+            crowd.1.is_finite() && crowd.1 > 0.0,
+            "--crowd-radius {}: a positive number of metres",
+            crowd.1
+        );
+        add_crowd(&mut sims, crowd, seed);
+        let mean = sims.iter().map(|s| s.scene.people.len()).sum::<usize>() as f64 / sims.len().max(1) as f64;
+        println!(
+            "{} bystanders added within {} m of the robot (facing anywhere): {mean:.1} people per scene.\n",
+            crowd.0, crowd.1
+        );
     }
     let texts = encode_all(&encoder, &sims.iter().map(|s| s.scene.instruction.clone()).collect::<Vec<_>>())?;
     let free_texts = free_form_texts(&sims);
@@ -412,4 +461,30 @@ pub(crate) fn eval_recorded(
         println!("{}", row(&format!("{size} people"), t));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crowd_adds_spaced_bystanders_with_new_ids_around_the_robot() {
+        let params = groupjoin::sim::SimParams::grounding();
+        let mut sims = grounding_scenes_with(&params, 3, 4, "crowd_test_").unwrap();
+        let before: Vec<usize> = sims.iter().map(|s| s.scene.people.len()).collect();
+        add_crowd(&mut sims, (30, 12.0), 3);
+        for (s, n) in sims.iter().zip(before) {
+            assert_eq!(s.scene.people.len(), n + 30);
+            let mut ids: Vec<_> = s.scene.people.iter().map(|p| p.id).collect();
+            ids.sort_unstable();
+            ids.dedup();
+            assert_eq!(ids.len(), n + 30, "ids stay unique");
+            let robot = groupjoin::geometry::math::Point2::new(s.scene.robot.x, s.scene.robot.y);
+            let all: Vec<_> = s.scene.people.iter().filter_map(|p| p.position()).collect();
+            for (i, p) in all.iter().enumerate().skip(n) {
+                assert!((p - robot).norm() <= 12.0);
+                assert!(all.iter().enumerate().all(|(j, q)| j == i || (p - q).norm() >= 0.6), "spaced");
+            }
+        }
+    }
 }
