@@ -238,7 +238,7 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
 
 /// Adds `count` bystanders to every scene, each facing anywhere, uniformly within `radius`
 /// metres of the robot and at least 0.6 m from everyone (seeded; a scene too full for
-/// them all gets as many as 100 tries per bystander find room for).
+/// all of them gets as many as fit in 100 tries per bystander).
 pub(crate) fn add_crowd(sims: &mut [Simulated], (count, radius): (usize, f64), seed: u64) {
     use rand::RngExt;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xC20D);

@@ -111,6 +111,7 @@ pub fn rank_local(
             let whole = full.member_indices_in(&hypotheses[i], &token_of)?;
             let mut sorted = whole.clone();
             sorted.sort_unstable();
+            sorted.dedup();
             let set = local_set(scene.people, &sorted);
             // `set` is ascending and holds every member.
             members.push(whole.iter().map(|m| set.binary_search(m).unwrap_or_default()).collect::<Vec<_>>());
