@@ -202,11 +202,13 @@ pub struct Encoded {
     /// `(B, N, d)`; for local scenes cut from one encoding ([`Encoded::local`]), that
     /// encoding's tokens `(M, d)`, which `index` points into.
     tokens: Tensor,
-    /// For local scenes: each token slot's row among `tokens`, `(B * N)`, so that what is
-    /// linear in a token is computed once per crowd member, not once per local copy; and
-    /// the distances `(M, M)` between those tokens. The instruction's and the image's
-    /// tensors then stay the one scene's (first axis 1): every local scene reads them.
-    index: Option<(Tensor, Tensor)>,
+    /// For local scenes: where each token slot's token lies among `tokens`, so that what
+    /// is linear in a token is computed once per crowd member, not once per local copy.
+    /// The instruction's and the image's tensors then stay the one scene's (first axis 1):
+    /// every local scene reads them.
+    index: Option<LocalSlots>,
+    /// `(B, N, N)`; for local scenes, the `(M, M)` distances between the crowd's tokens
+    /// (a local scene's own are built only when asked for: [`Encoded::row_distances`]).
     distances: Tensor,
     token_mask: Tensor,
     positions: Tensor,
@@ -217,6 +219,16 @@ pub struct Encoded {
     text_mask: Tensor,
     text_vec: Tensor,
     image: Tensor,
+}
+
+/// Where the token slots of local scenes lie among the tokens of the one crowd they were
+/// cut from.
+#[derive(Debug, Clone)]
+struct LocalSlots {
+    /// Each slot's crowd token, `(B * N)` u32 (padding points at token 0).
+    slots: Tensor,
+    /// The same, `None` for padding.
+    rows: Vec<Option<usize>>,
 }
 
 impl Encoded {
@@ -235,28 +247,18 @@ impl Encoded {
         let (n, p) = (people.len(), people.iter().map(Vec::len).max().unwrap_or(0));
         let k = p + n_tok.saturating_sub(persons);
         let full_mask: Vec<f32> = self.token_mask.squeeze(0)?.to_vec1()?;
-        let full_dist: Vec<f32> = self.distances.squeeze(0)?.flatten_all()?.to_vec1()?;
-        let (mut index, mut mask, mut distances) =
-            (Vec::with_capacity(n * k), Vec::with_capacity(n * k), vec![0f32; n * k * k]);
-        for (r, set) in people.iter().enumerate() {
-            let slots: Vec<Option<usize>> = set
-                .iter()
-                .map(|&i| Some(i))
-                .chain(std::iter::repeat_n(None, p - set.len()))
-                .chain((persons..n_tok).map(Some))
-                .collect();
-            for (u, a) in slots.iter().enumerate() {
-                index.push(a.unwrap_or(0) as u32);
-                mask.push(a.map_or(0.0, |a| full_mask[a]));
-                for (v, b) in slots.iter().enumerate() {
-                    if let (Some(a), Some(b)) = (a, b) {
-                        distances[(r * k + u) * k + v] = full_dist[a * n_tok + b];
-                    }
-                }
-            }
-        }
+        let rows: Vec<Option<usize>> = people
+            .iter()
+            .flat_map(|set| {
+                set.iter()
+                    .map(|&i| Some(i))
+                    .chain(std::iter::repeat_n(None, p - set.len()))
+                    .chain((persons..n_tok).map(Some))
+            })
+            .collect();
+        let mask: Vec<f32> = rows.iter().map(|a| a.map_or(0.0, |a| full_mask[a])).collect();
         let device = self.tokens.device();
-        let index = Tensor::from_vec(index, n * k, device)?;
+        let index = Tensor::from_vec(rows.iter().map(|a| a.unwrap_or(0) as u32).collect(), n * k, device)?;
         let gather = |t: &Tensor| -> Result<Tensor> {
             let w = t.dim(2)?;
             t.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, w))
@@ -265,13 +267,13 @@ impl Encoded {
             tokens: self.tokens.squeeze(0)?,
             positions: gather(&self.positions)?,
             facing: gather(&self.facing)?,
-            distances: Tensor::from_vec(distances, (n, k, k), device)?,
+            distances: self.distances.squeeze(0)?,
             token_mask: Tensor::from_vec(mask, (n, k), device)?,
             text_kv: self.text_kv.clone(),
             text_mask: self.text_mask.clone(),
             text_vec: self.text_vec.clone(),
             image: self.image.clone(),
-            index: Some((index, self.distances.squeeze(0)?)),
+            index: Some(LocalSlots { slots: index, rows }),
         })
     }
 
@@ -285,6 +287,7 @@ impl Encoded {
         let copies = |t: &Tensor| t.index_select(&one, 0);
         Ok(Encoded {
             tokens: self.row_tokens(&all)?,
+            distances: self.row_distances(&all)?,
             index: None,
             text_kv: (copies(&self.text_kv.0)?, copies(&self.text_kv.1)?),
             text_mask: copies(&self.text_mask)?,
@@ -307,12 +310,34 @@ impl Encoded {
     fn row_tokens(&self, rows: &Tensor) -> Result<Tensor> {
         match &self.index {
             None => self.tokens.index_select(rows, 0),
-            Some((index, _)) => {
+            Some(local) => {
                 let (b, n) = self.token_mask.dims2()?;
                 let d = self.tokens.dim(1)?;
-                self.tokens.index_select(index, 0)?.reshape((b, n, d))?.index_select(rows, 0)
+                self.tokens.index_select(&local.slots, 0)?.reshape((b, n, d))?.index_select(rows, 0)
             }
         }
+    }
+
+    /// The token distances `(R, N, N)` of the scenes `rows (R)`; a local scene's are
+    /// looked up in the crowd's (0 for padding).
+    fn row_distances(&self, rows: &Tensor) -> Result<Tensor> {
+        let Some(local) = &self.index else { return self.distances.index_select(rows, 0) };
+        let n = self.token_mask.dim(1)?;
+        let m = self.distances.dim(0)?;
+        let crowd: Vec<f32> = self.distances.flatten_all()?.to_vec1()?;
+        let rows: Vec<u32> = rows.to_vec1()?;
+        let mut out = vec![0f32; rows.len() * n * n];
+        for (r, &b) in rows.iter().enumerate() {
+            let slots = &local.rows[b as usize * n..][..n];
+            for (u, a) in slots.iter().enumerate() {
+                for (v, c) in slots.iter().enumerate() {
+                    if let (Some(a), Some(c)) = (a, c) {
+                        out[(r * n + u) * n + v] = crowd[a * m + c];
+                    }
+                }
+            }
+        }
+        Tensor::from_vec(out, (rows.len(), n, n), self.distances.device())
     }
 }
 
@@ -607,7 +632,7 @@ impl GeoEncoder {
         let (members, everyone) = match &self.head {
             Head::PerHypothesis { membership: embed, layers } => {
                 let mask = enc.token_mask.index_select(rows, 0)?;
-                let distances = enc.distances.index_select(rows, 0)?;
+                let distances = enc.row_distances(rows)?;
                 let mut h = enc.row_tokens(rows)?.broadcast_add(&embed.forward(membership)?)?;
                 for layer in layers {
                     h = layer.forward(&h, None, &mask, Some(&distances), None)?;
@@ -622,8 +647,7 @@ impl GeoEncoder {
                     positions: &enc.positions,
                     facing: &enc.facing,
                     distances: &enc.distances,
-                    index: enc.index.as_ref().map(|(i, _)| i),
-                    crowd_distances: enc.index.as_ref().map(|(_, d)| d),
+                    index: enc.index.as_ref().map(|l| &l.slots),
                     scale: self.cfg.scale,
                 };
                 readout.forward(&input, rows, membership)?

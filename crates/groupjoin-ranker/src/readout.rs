@@ -44,13 +44,12 @@ pub(crate) struct ReadoutInput<'a> {
     pub positions: &'a Tensor,
     /// `(B, N, 3)` facing (cos, sin, known), zeros for landmarks.
     pub facing: &'a Tensor,
-    /// `(B, N, N)` distances in scale units.
+    /// `(B, N, N)` distances in scale units; with `index`, the `(M, M)` distances between
+    /// the tokens of the one scene.
     pub distances: &'a Tensor,
     /// For local scenes cut from one encoding ([`crate::model::Encoded::local`]): each
     /// token slot's row among `tokens`, `(B * N)`.
     pub index: Option<&'a Tensor>,
-    /// With `index`: the distances `(M, M)` between the tokens of that one scene.
-    pub crowd_distances: Option<&'a Tensor>,
     /// The config's metres per unit.
     pub scale: f64,
 }
@@ -82,9 +81,10 @@ pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership
     let gauss = |d: f32| widths.map(|k| (-0.5 * (d * k).powi(2)).exp());
     let mut out = vec![0f32; r * n * TOKEN_FEATURES];
     let rows = rows.iter().zip(codes.chunks(n)).zip(out.chunks_mut(n * TOKEN_FEATURES));
-    match (input.index, input.crowd_distances) {
+    match input.index {
         // Local scenes of one crowd: every pair's weights once, looked up per hypothesis.
-        (Some(index), Some(crowd)) => {
+        Some(index) => {
+            let crowd = input.distances;
             let index: Vec<u32> = index.to_vec1()?;
             let m = crowd.dim(0)?;
             let pairs: Vec<(f32, [f32; 2])> =
@@ -97,7 +97,7 @@ pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership
                 hypothesis_token_features(code, scene, pair, out);
             }
         }
-        _ => {
+        None => {
             let dist: Vec<f32> = input.distances.flatten_all()?.to_vec1()?;
             for ((&b, code), out) in rows {
                 let b = b as usize;
@@ -376,7 +376,6 @@ mod tests {
             facing: &facing,
             distances: &distances,
             index: None,
-            crowd_distances: None,
             scale: 4.0,
         };
         let rows = Tensor::zeros(1, DType::U32, &device).unwrap();
