@@ -202,11 +202,11 @@ pub struct Encoded {
     /// `(B, N, d)`; for local scenes cut from one encoding ([`Encoded::local`]), that
     /// encoding's tokens `(M, d)`, which `index` points into.
     tokens: Tensor,
-    /// For local scenes: where each token slot's token lies among `tokens`, so that what
-    /// is linear in a token is computed once per crowd member, not once per local copy.
-    /// The instruction's and the image's tensors then stay the one scene's (first axis 1):
-    /// every local scene reads them.
-    index: Option<LocalSlots>,
+    /// For local scenes: each token slot's row among `tokens` (`None` for padding), `B * N`
+    /// of them, so that what is linear in a token is computed once per crowd member, not
+    /// once per local copy. The instruction's and the image's tensors then stay the one
+    /// scene's (first axis 1): every local scene reads them.
+    index: Option<Vec<Option<usize>>>,
     /// `(B, N, N)`; for local scenes, the `(M, M)` distances between the crowd's tokens
     /// (a local scene's own are built only when asked for: [`Encoded::row_distances`]).
     distances: Tensor,
@@ -219,16 +219,6 @@ pub struct Encoded {
     text_mask: Tensor,
     text_vec: Tensor,
     image: Tensor,
-}
-
-/// Where the token slots of local scenes lie among the tokens of the one crowd they were
-/// cut from.
-#[derive(Debug, Clone)]
-struct LocalSlots {
-    /// Each slot's crowd token, `(B * N)` u32 (padding points at token 0).
-    slots: Tensor,
-    /// The same, `None` for padding.
-    rows: Vec<Option<usize>>,
 }
 
 impl Encoded {
@@ -258,7 +248,7 @@ impl Encoded {
             .collect();
         let mask: Vec<f32> = rows.iter().map(|a| a.map_or(0.0, |a| full_mask[a])).collect();
         let device = self.tokens.device();
-        let index = Tensor::from_vec(rows.iter().map(|a| a.unwrap_or(0) as u32).collect(), n * k, device)?;
+        let index = slot_tensor(&rows, device)?;
         let gather = |t: &Tensor| -> Result<Tensor> {
             let w = t.dim(2)?;
             t.squeeze(0)?.index_select(&index, 0)?.reshape((n, k, w))
@@ -273,7 +263,7 @@ impl Encoded {
             text_mask: self.text_mask.clone(),
             text_vec: self.text_vec.clone(),
             image: self.image.clone(),
-            index: Some(LocalSlots { slots: index, rows }),
+            index: Some(rows),
         })
     }
 
@@ -310,10 +300,11 @@ impl Encoded {
     fn row_tokens(&self, rows: &Tensor) -> Result<Tensor> {
         match &self.index {
             None => self.tokens.index_select(rows, 0),
-            Some(local) => {
+            Some(slots) => {
                 let (b, n) = self.token_mask.dims2()?;
                 let d = self.tokens.dim(1)?;
-                self.tokens.index_select(&local.slots, 0)?.reshape((b, n, d))?.index_select(rows, 0)
+                let gathered = self.tokens.index_select(&slot_tensor(slots, self.tokens.device())?, 0)?;
+                gathered.reshape((b, n, d))?.index_select(rows, 0)
             }
         }
     }
@@ -328,7 +319,7 @@ impl Encoded {
         let rows: Vec<u32> = rows.to_vec1()?;
         let mut out = vec![0f32; rows.len() * n * n];
         for (r, &b) in rows.iter().enumerate() {
-            let slots = &local.rows[b as usize * n..][..n];
+            let slots = &local[b as usize * n..][..n];
             for (u, a) in slots.iter().enumerate() {
                 for (v, c) in slots.iter().enumerate() {
                     if let (Some(a), Some(c)) = (a, c) {
@@ -647,7 +638,7 @@ impl GeoEncoder {
                     positions: &enc.positions,
                     facing: &enc.facing,
                     distances: &enc.distances,
-                    index: enc.index.as_ref().map(|l| &l.slots),
+                    index: enc.index.as_deref(),
                     scale: self.cfg.scale,
                 };
                 readout.forward(&input, rows, membership)?
@@ -675,9 +666,8 @@ impl GeoEncoder {
     /// scene `context (R)` it reads. When every row reads one instruction (one scene
     /// ranked, or local scenes of one crowd) the instruction is not copied per row.
     fn group_text_pass(&self, enc: &Encoded, context: &Tensor, members: &Tensor) -> Result<Tensor> {
-        let rows = context;
         let x = members.unsqueeze(1)?;
-        let read: Vec<u32> = rows.to_vec1()?;
+        let read: Vec<u32> = context.to_vec1()?;
         let shared = read.first().filter(|&&r0| read.iter().all(|&r| r == r0)).copied();
         let group = match shared {
             Some(r0) => {
@@ -686,12 +676,17 @@ impl GeoEncoder {
                 self.group_text.forward_shared(&x, (&k, &v), &mask)?
             }
             None => {
-                let (k, v) = (enc.text_kv.0.index_select(rows, 0)?, enc.text_kv.1.index_select(rows, 0)?);
-                self.group_text.forward_projected(&x, (&k, &v), &enc.text_mask.index_select(rows, 0)?)?
+                let (k, v) = (enc.text_kv.0.index_select(context, 0)?, enc.text_kv.1.index_select(context, 0)?);
+                self.group_text.forward_projected(&x, (&k, &v), &enc.text_mask.index_select(context, 0)?)?
             }
         };
         group.squeeze(1)
     }
+}
+
+/// Local token slots as a gather index `(len)` u32, padding pointing at token 0.
+pub(crate) fn slot_tensor(slots: &[Option<usize>], device: &candle_core::Device) -> Result<Tensor> {
+    Tensor::from_vec(slots.iter().map(|a| a.unwrap_or(0) as u32).collect(), slots.len(), device)
 }
 
 /// The additive attention bias `(B, 1, N, N)` that lets every token attend only to its

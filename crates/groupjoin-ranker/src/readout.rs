@@ -48,8 +48,8 @@ pub(crate) struct ReadoutInput<'a> {
     /// the tokens of the one scene.
     pub distances: &'a Tensor,
     /// For local scenes cut from one encoding ([`crate::model::Encoded::local`]): each
-    /// token slot's row among `tokens`, `(B * N)`.
-    pub index: Option<&'a Tensor>,
+    /// token slot's row among `tokens` (`None` for padding), `B * N` of them.
+    pub index: Option<&'a [Option<usize>]>,
     /// The config's metres per unit.
     pub scale: f64,
 }
@@ -85,14 +85,14 @@ pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership
         // Local scenes of one crowd: every pair's weights once, looked up per hypothesis.
         Some(index) => {
             let crowd = input.distances;
-            let index: Vec<u32> = index.to_vec1()?;
             let m = crowd.dim(0)?;
             let pairs: Vec<(f32, [f32; 2])> =
                 crowd.flatten_all()?.to_vec1::<f32>()?.into_iter().map(|d| (d, gauss(d))).collect();
             for ((&b, code), out) in rows {
                 let b = b as usize;
                 let slot = &index[b * n..][..n];
-                let pair = |i: usize, j: usize| pairs[slot[i] as usize * m + slot[j] as usize];
+                // Padding never comes here: its own features stay zero and it is no neighbour.
+                let pair = |i: usize, j: usize| pairs[slot[i].unwrap_or(0) * m + slot[j].unwrap_or(0)];
                 let scene = (&pos[b * n * 2..][..n * 2], &fac[b * n * 3..][..n * 3]);
                 hypothesis_token_features(code, scene, pair, out);
             }
@@ -332,11 +332,11 @@ impl SharedReadout {
 }
 
 /// The crowd token of every slot of the hypotheses `rows (R)`: `(R, N)` u32, from each
-/// local scene's slots `index (B * N)`.
-fn local_slots(index: &Tensor, rows: &Tensor, n: usize) -> Result<Tensor> {
-    let index: Vec<u32> = index.to_vec1()?;
-    let slots: Vec<u32> = rows.to_vec1::<u32>()?.iter().flat_map(|&b| index[b as usize * n..][..n].to_vec()).collect();
-    Tensor::from_vec(slots, (rows.dim(0)?, n), rows.device())
+/// local scene's slots `index (B * N)`, padding pointing at token 0.
+fn local_slots(index: &[Option<usize>], rows: &Tensor, n: usize) -> Result<Tensor> {
+    let slots: Vec<Option<usize>> =
+        rows.to_vec1::<u32>()?.iter().flat_map(|&b| index[b as usize * n..][..n].to_vec()).collect();
+    crate::model::slot_tensor(&slots, rows.device())?.reshape((rows.dim(0)?, n))
 }
 
 #[cfg(test)]
