@@ -5,11 +5,8 @@
 //! first query also encodes the instruction, later ones find it cached). Peak memory: run
 //! it under `/usr/bin/time -v`.
 
-use std::f64::consts::PI;
-
-use groupjoin::geometry::math::Vector2;
 use groupjoin::prelude::*;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -21,15 +18,11 @@ fn main() -> anyhow::Result<()> {
     let mut observation = Observation::from_scene(&loaded);
     let mut placed: Vec<_> = observation.place()?.iter().map(|p| p.position).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let robot = observation.robot.position();
-    while placed.len() < n {
-        let (r, a) = (radius * rng.random::<f64>().sqrt(), 2.0 * PI * rng.random::<f64>());
-        let p = robot + Vector2::new(r * a.cos(), r * a.sin());
-        if placed.iter().all(|q| (q - p).norm() >= 0.6) {
-            let id = 1000 + placed.len() as u32;
-            observation.people.push(Detection::Tracked(Person::new(id, p, Some(rng.random_range(-PI..PI)))));
-            placed.push(p);
-        }
+    let first = 1000 + placed.len() as u32;
+    let missing = n.saturating_sub(placed.len());
+    let crowd = groupjoin_sim::crowd::scatter(&mut rng, (observation.robot.position(), radius), &mut placed, missing);
+    for (id, (p, yaw)) in (first..).zip(crowd) {
+        observation.people.push(Detection::Tracked(Person::new(id, p, Some(yaw))));
     }
     let instruction = &loaded.scene.instruction;
     let scene_ids: Vec<u32> = loaded.scene.people.iter().map(|p| p.id).collect();

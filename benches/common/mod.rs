@@ -55,19 +55,15 @@ pub(crate) fn scene(n: usize) -> (Observation, String) {
 /// everyone (a seeded stream, so every run is the same crowd).
 #[allow(dead_code, reason = "each bench uses its own part of the shared scenes")]
 pub(crate) fn crowd(n: usize, radius: f64) -> (Observation, String) {
-    use rand::{RngExt, SeedableRng};
+    use rand::SeedableRng;
     let (mut obs, text) = scene(20);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let robot = obs.robot.position();
     let mut placed: Vec<Point2> = obs.place().expect("a valid scene").iter().map(|p| p.position).collect();
-    while placed.len() < n {
-        let (r, a) = (radius * rng.random::<f64>().sqrt(), 2.0 * PI * rng.random::<f64>());
-        let p = robot + groupjoin::geometry::math::Vector2::new(r * a.cos(), r * a.sin());
-        if placed.iter().all(|q| (q - p).norm() >= 0.6) {
-            let person = Person::new(placed.len() as u32, p, Some(rng.random_range(-PI..PI)));
-            obs.people.push(groupjoin::Detection::Tracked(person));
-            placed.push(p);
-        }
+    let first = placed.len() as u32;
+    let missing = n.saturating_sub(placed.len());
+    let crowd = groupjoin_sim::crowd::scatter(&mut rng, (obs.robot.position(), radius), &mut placed, missing);
+    for (id, (p, yaw)) in (first..).zip(crowd) {
+        obs.people.push(groupjoin::Detection::Tracked(Person::new(id, p, Some(yaw))));
     }
     (obs, text)
 }

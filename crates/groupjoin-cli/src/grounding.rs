@@ -236,36 +236,18 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
     }
 }
 
-/// Adds `count` bystanders to every scene, each facing anywhere, uniformly within `radius`
-/// metres of the robot and at least 0.6 m from everyone (seeded; a scene too full for
-/// all of them gets as many as fit in 100 tries per bystander).
+/// Adds `count` bystanders to every scene ([`groupjoin::sim::crowd::scatter`] around the
+/// robot, within `radius` metres; seeded).
 pub(crate) fn add_crowd(sims: &mut [Simulated], (count, radius): (usize, f64), seed: u64) {
-    use rand::RngExt;
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xC20D);
     for s in sims.iter_mut() {
         let robot = groupjoin::geometry::math::Point2::new(s.scene.robot.x, s.scene.robot.y);
         let mut placed: Vec<_> = s.scene.people.iter().filter_map(|p| p.position()).collect();
-        let mut id = s.scene.people.iter().map(|p| p.id).max().map_or(0, |m| m + 1);
-        let mut added = 0;
-        for _ in 0..count * 100 {
-            if added == count {
-                break;
-            }
-            let (r, a) = (radius * rng.random::<f64>().sqrt(), std::f64::consts::TAU * rng.random::<f64>());
-            let p = robot + groupjoin::geometry::math::Vector2::new(r * a.cos(), r * a.sin());
-            if placed.iter().all(|q| (q - p).norm() >= 0.6) {
-                let yaw = Some(rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
-                s.scene.people.push(groupjoin::scene::PersonSpec {
-                    id,
-                    x: Some(p.x),
-                    y: Some(p.y),
-                    yaw,
-                    bbox: None,
-                    path: Vec::new(),
-                });
-                placed.push(p);
-                (id, added) = (id + 1, added + 1);
-            }
+        let first = s.scene.people.iter().map(|p| p.id).max().map_or(0, |m| m + 1);
+        let crowd = groupjoin::sim::crowd::scatter(&mut rng, (robot, radius), &mut placed, count);
+        for (id, (p, yaw)) in (first..).zip(crowd) {
+            let (x, y, yaw) = (Some(p.x), Some(p.y), Some(yaw));
+            s.scene.people.push(groupjoin::scene::PersonSpec { id, x, y, yaw, bbox: None, path: Vec::new() });
         }
     }
 }

@@ -29,6 +29,7 @@
 //! ```
 
 pub mod appearance;
+pub mod crowd;
 pub mod families;
 pub mod formation;
 pub mod language;
