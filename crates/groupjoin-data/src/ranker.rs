@@ -301,12 +301,14 @@ impl Prepared {
     }
 
     /// Ranks the candidates with any model (the shipped one, or one in training), through
-    /// the same code path as the pipeline.
+    /// the same code path as the pipeline (a crowd's candidates in their local scenes),
+    /// but without the priors the instruction's words give ([`Prepared::rank_instruction`]).
     ///
     /// # Errors
     /// The ranker's.
     pub fn rank(&self, model: &GeoEncoder, text: &TextFeatures) -> groupjoin_ranker::Result<Ranking> {
-        groupjoin_ranker::rank_features_with(model, &self.features, text, &self.members)
+        let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
+        groupjoin_ranker::rank_scene_with(model, &scene, &self.features, (&self.candidates, &self.members), text, None)
     }
 
     /// What `ranking` (of these candidates, for `instruction`) says about whether the

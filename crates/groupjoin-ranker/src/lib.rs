@@ -414,13 +414,32 @@ pub fn rank_instruction_with(
         let p = prior.get_or_insert_with(|| vec![0.0; hypotheses.len()]);
         p.iter_mut().zip(extra).for_each(|(p, e)| *p += e);
     }
-    let mut ranking = if scene.people.len() > local::LOCAL_CONTEXT {
-        local::rank_local(model, scene, text, hypotheses, prior.as_deref())?
-    } else {
-        rank_features_with_prior(model, features, text, members, prior.as_deref())?
-    };
+    let mut ranking = rank_scene_with(model, scene, features, (hypotheses, members), text, prior.as_deref())?;
     ranking.topology = topology_with_word(&ranking.topology_probs, instruction, cfg.topology_word_prior);
     Ok(ranking)
+}
+
+/// Ranks as the pipeline does, with `prior[i]` (if any) added to hypothesis `i`'s score
+/// but nothing read from the instruction's words: a crowd of more than
+/// [`local::LOCAL_CONTEXT`] people in local scenes ([`local::rank_local`]), a smaller
+/// scene whole ([`rank_features_with_prior`]). `features` and `members` are `scene`'s
+/// features and the hypotheses as its token indices.
+///
+/// # Errors
+/// As [`Ranker::rank`], and [`RankerError::BadHypothesis`] for a prior of the wrong length.
+pub fn rank_scene_with(
+    model: &GeoEncoder,
+    scene: &SceneInput<'_>,
+    features: &SceneFeatures,
+    (hypotheses, members): (&[Vec<PersonId>], &[Vec<usize>]),
+    text: &TextFeatures,
+    prior: Option<&[f32]>,
+) -> Result<Ranking> {
+    if scene.people.len() > local::LOCAL_CONTEXT {
+        local::rank_local(model, scene, text, hypotheses, prior)
+    } else {
+        rank_features_with_prior(model, features, text, members, prior)
+    }
 }
 
 /// The topology picked from the network's probabilities `probs` when the one
