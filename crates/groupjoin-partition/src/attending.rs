@@ -2,10 +2,13 @@
 //! an audience's back row, or someone on the phone beside a circle, is as close to the
 //! group as its members, so distance alone (the spectral cuts and single-linkage merges
 //! of the paper's section "Hypothesis Generation") keeps them in. Facing tells them
-//! apart: a member faces into the group or the way the others face.
+//! apart: a member faces into the group or the way the others face ([`attending_core`]).
+//! In a crowd a bystander facing anywhere passes that test about half the time;
+//! [`facing_core`] asks more: that a member face where the others' facings converge.
 
-use groupjoin_geometry::math::{Point2, angle_between, heading_of};
+use groupjoin_geometry::math::{Point2, Vector2, angle_between, heading_of};
 use groupjoin_geometry::{Person, PersonId};
+use nalgebra::Matrix2;
 
 /// When a member is taken to attend with the others.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,12 +30,35 @@ pub struct AttendingParams {
     /// Largest candidate also tried one stray fewer, each stray alone (default `4`:
     /// small groups are where one stray makes a true member look like another).
     pub max_single: usize,
+    /// Largest angle, radians, between a member's facing and the direction to where the
+    /// others' facings converge, for [`facing_core`] (default `0.8`, 46 degrees).
+    pub facing_turn: f64,
+    /// Largest candidate [`facing_core`] prunes (default `24`, the largest a crowd's
+    /// candidate the ranker scores).
+    pub facing_max_size: usize,
 }
 
 impl Default for AttendingParams {
     fn default() -> Self {
-        Self { inward: 1.2, along: 0.87, neighbours: 3, reach: 2.5, max_size: 16, max_single: 4 }
+        Self {
+            inward: 1.2,
+            along: 0.87,
+            neighbours: 3,
+            reach: 2.5,
+            max_size: 16,
+            max_single: 4,
+            facing_turn: 0.8,
+            facing_max_size: 24,
+        }
     }
+}
+
+/// The people of `candidate`, in `people`'s order (a sorted copy of the ids keeps a
+/// crowd's thousand candidates from scanning the candidate once per person).
+fn members_of<'a>(candidate: &[PersonId], people: &'a [Person]) -> Vec<&'a Person> {
+    let mut ids = candidate.to_vec();
+    ids.sort_unstable();
+    people.iter().filter(|p| ids.binary_search(&p.id).is_ok()).collect()
 }
 
 /// Whether the member at `i` of `members` attends with the others: it stands within reach
@@ -74,10 +100,15 @@ pub fn attending_core(candidate: &[PersonId], people: &[Person], params: &Attend
     if candidate.len() < 3 || candidate.len() > params.max_size {
         return None;
     }
-    let mut members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
+    prune(members_of(candidate, people), |members| strays(members, params))
+}
+
+/// `members` less the strays `out` finds, again and again until it finds none or would
+/// leave fewer than two; the rest's ids sorted, when anyone left.
+fn prune(mut members: Vec<&Person>, out: impl Fn(&[&Person]) -> Vec<usize>) -> Option<Vec<PersonId>> {
     let size = members.len();
     while members.len() >= 3 {
-        let out = strays(&members, params);
+        let out = out(&members);
         if out.is_empty() || members.len() - out.len() < 2 {
             break;
         }
@@ -95,7 +126,7 @@ pub fn without_one_stray(candidate: &[PersonId], people: &[Person], params: &Att
     if candidate.len() < 3 || candidate.len() > params.max_single {
         return Vec::new();
     }
-    let members: Vec<&Person> = people.iter().filter(|p| candidate.contains(&p.id)).collect();
+    let members = members_of(candidate, people);
     strays(&members, params)
         .into_iter()
         .map(|i| {
@@ -107,6 +138,89 @@ pub fn without_one_stray(candidate: &[PersonId], people: &[Person], params: &Att
         .collect()
 }
 
+/// How far apart facing rays must point for [`focal_point`] to place where they meet:
+/// the smaller eigenvalue of the summed ray projectors, per ray (for two rays `t` apart,
+/// `(1 - cos t) / 2`: 0.15 is 46 degrees; a row facing a stage a few metres off stays
+/// below). Below it the least-squares point runs off along the rays, and the mean facing
+/// is the better guide.
+const MIN_CONVERGENCE: f64 = 0.15;
+
+/// A member's facing ray: where it stands, its unit facing and the projector
+/// `I - d d^T` onto the ray's normal.
+struct Ray {
+    at: Point2,
+    d: Vector2,
+    m: Matrix2<f64>,
+}
+
+/// The smaller eigenvalue of a symmetric 2 x 2 matrix.
+fn min_eigenvalue(a: &Matrix2<f64>) -> f64 {
+    let (mean, half) = ((a[(0, 0)] + a[(1, 1)]) / 2.0, (a[(0, 0)] - a[(1, 1)]) / 2.0);
+    mean - (half * half + a[(0, 1)] * a[(0, 1)]).sqrt()
+}
+
+/// The members of `members` who do not face where the others do: towards the point the
+/// others' facings converge on (a conversation's o-space, an audience's stage: the point
+/// nearest their facing rays in least squares, when it lies ahead of most of them)
+/// within `turn` radians, or, where they do not converge (near-parallel rays: a row, a
+/// line), the way the others face on average; and those beyond `reach` metres of every
+/// other member. People of unknown facing within reach stay. Each member's "others" are
+/// the sums over everyone less its own ray, so a pass costs members^2 dot products.
+fn facing_strays(members: &[&Person], turn: f64, reach: f64) -> Vec<usize> {
+    let rays: Vec<Option<Ray>> = members
+        .iter()
+        .map(|p| {
+            p.yaw.map(|yaw| {
+                let d = groupjoin_geometry::math::facing(yaw);
+                Ray { at: p.position, d, m: Matrix2::identity() - d * d.transpose() }
+            })
+        })
+        .collect();
+    let known = rays.iter().flatten();
+    let a_all: Matrix2<f64> = known.clone().map(|r| r.m).sum();
+    let b_all: Vector2 = known.clone().map(|r| r.m * r.at.coords).sum();
+    let d_all: Vector2 = known.map(|r| r.d).sum();
+    let n_all = rays.iter().flatten().count();
+    let faces = |i: usize| {
+        let me = members[i].position;
+        if members.iter().enumerate().all(|(k, p)| k == i || (p.position - me).norm() > reach) {
+            return false;
+        }
+        let Some(ray) = &rays[i] else { return true };
+        let (a, n) = (a_all - ray.m, n_all - 1);
+        let focal = (n >= 2 && min_eigenvalue(&a) >= MIN_CONVERGENCE * n as f64)
+            .then(|| a.try_inverse().map(|inv| Point2::from(inv * (b_all - ray.m * ray.at.coords))))
+            .flatten()
+            .filter(|f| {
+                let others = rays.iter().enumerate().filter(|(k, _)| *k != i).filter_map(|(_, r)| r.as_ref());
+                2 * others.filter(|r| (f - r.at).dot(&r.d) > 0.0).count() > n
+            });
+        let yaw = members[i].yaw.unwrap_or_default();
+        match focal {
+            Some(f) => heading_of(&(f - me)).is_some_and(|to| angle_between(yaw, to) <= turn),
+            None => heading_of(&(d_all - ray.d)).is_none_or(|mean| angle_between(yaw, mean) <= turn),
+        }
+    };
+    (0..members.len()).filter(|&i| !faces(i)).collect()
+}
+
+/// `candidate` without the members who do not face where the others face (within
+/// [`AttendingParams::facing_turn`] of the point the others' facings converge on, or of
+/// their mean facing where they do not converge), or who stand beyond
+/// [`AttendingParams::reach`] of every other; repeated until nobody more leaves, when
+/// that leaves at least two and removes anyone; members sorted.
+///
+/// Stricter than [`attending_core`], whose tests a bystander facing anywhere passes about
+/// half the time in a crowd (facing the middle of an audience's rows passes its inward
+/// test, facing roughly like one neighbour its along test): an audience's members face
+/// its stage, a conversation's its o-space, a line's the way the line faces.
+pub fn facing_core(candidate: &[PersonId], people: &[Person], params: &AttendingParams) -> Option<Vec<PersonId>> {
+    if candidate.len() < 3 || candidate.len() > params.facing_max_size {
+        return None;
+    }
+    prune(members_of(candidate, people), |members| facing_strays(members, params.facing_turn, params.reach))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +228,39 @@ mod tests {
 
     fn at(id: u32, x: f64, y: f64, yaw: Option<f64>) -> Person {
         Person::new(id, Point2::new(x, y), yaw)
+    }
+
+    #[test]
+    fn a_bystander_facing_the_rows_middle_is_not_facing_their_stage() {
+        // Two rows of three facing a stage at (0, 5); a bystander behind them faces the
+        // rows' middle, from the side, so the inward test keeps it.
+        let stage = Point2::new(0.0, 5.0);
+        let mut people: Vec<Person> = Vec::new();
+        for (k, (x, y)) in
+            [(-1.0, 0.0), (0.0, 0.0), (1.0, 0.0), (-1.0, -1.0), (0.0, -1.0), (1.0, -1.0)].iter().enumerate()
+        {
+            let p = Point2::new(*x, *y);
+            people.push(at(k as u32, *x, *y, heading_of(&(stage - p))));
+        }
+        let stray = Point2::new(2.0, -1.6);
+        people.push(at(9, stray.x, stray.y, heading_of(&(Point2::new(0.0, -0.5) - stray))));
+        let p = AttendingParams::default();
+        let all = [0, 1, 2, 3, 4, 5, 9];
+        assert_eq!(attending_core(&all, &people, &p), None);
+        assert_eq!(facing_core(&all, &people, &p), Some(vec![0, 1, 2, 3, 4, 5]));
+        // The rows alone lose nobody; nor does a circle facing its middle.
+        assert_eq!(facing_core(&all[..6], &people, &p), None);
+        let circle: Vec<Person> = (0..5)
+            .map(|k| {
+                let a = k as f64 * 1.3;
+                at(k, a.cos(), a.sin(), Some(a + PI))
+            })
+            .collect();
+        assert_eq!(facing_core(&[0, 1, 2, 3, 4], &circle, &p), None);
+        // A line facing +x (rays parallel: no focal point) loses the one facing back.
+        let mut line: Vec<Person> = (0..4).map(|k| at(k, -0.8 * k as f64, 0.0, Some(0.0))).collect();
+        line.push(at(7, -3.2, 0.0, Some(PI)));
+        assert_eq!(facing_core(&[0, 1, 2, 3, 7], &line, &p), Some(vec![0, 1, 2, 3]));
     }
 
     #[test]

@@ -14,8 +14,9 @@
 //!   dendrogram, which the end-to-end pipeline ranks together with the spectral set;
 //! - [`queue_chains`]: queues found as chains of people each facing the back of the one
 //!   ahead (curved, L-shaped, unevenly spaced, through unknown facings);
-//! - [`attending_core`], [`with_attending`]: a candidate without the members who attend
-//!   elsewhere (a passer-by right behind an audience);
+//! - [`attending_core`], [`facing_core`], [`with_attending`]: a candidate
+//!   without the members who attend elsewhere (a passer-by right behind an audience), or
+//!   who do not face where the others face (a bystander in a crowd);
 //! - [`pipeline_candidates`]: all of them, as the pipeline ranks them.
 //!
 //! The algorithm and its choices (which cut the recursion follows, disconnected graphs,
@@ -50,7 +51,7 @@ pub mod linkage;
 mod params;
 pub mod spectral;
 
-pub use attending::{AttendingParams, attending_core};
+pub use attending::{AttendingParams, attending_core, facing_core};
 pub use chains::{ChainParams, queue_chains};
 pub use error::{PartitionError, Result};
 pub use linkage::{

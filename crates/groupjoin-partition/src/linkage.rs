@@ -90,9 +90,10 @@ pub fn with_chains(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec
     append_new(candidates, crate::queue_chains(people, &crate::ChainParams::default()))
 }
 
-/// `candidates` followed by each one's [`crate::attending_core`] and each one without a
-/// single stray ([`crate::attending::without_one_stray`]; default
-/// [`crate::AttendingParams`]) not already among them, compared as sets.
+/// `candidates` followed by each one's [`crate::attending_core`], each one without a
+/// single stray ([`crate::attending::without_one_stray`]) and each one's
+/// [`crate::facing_core`] (default [`crate::AttendingParams`]) not already
+/// among them, compared as sets.
 pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<Vec<PersonId>> {
     let params = crate::AttendingParams::default();
     let cores: Vec<Vec<PersonId>> = candidates
@@ -100,6 +101,7 @@ pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<
         .flat_map(|c| {
             let mut more = crate::attending::without_one_stray(c, people, &params);
             more.extend(crate::attending_core(c, people, &params));
+            more.extend(crate::attending::facing_core(c, people, &params));
             more
         })
         .collect();
