@@ -236,19 +236,24 @@ pub(crate) fn turn_robots(sims: &mut [Simulated], turn: f64) {
     }
 }
 
-/// Adds `count` bystanders to every scene ([`groupjoin::sim::crowd::scatter`] around the
-/// robot, within `radius` metres; seeded).
+/// Adds `count` bystanders to every scene ([`add_bystanders`]; seeded).
 pub(crate) fn add_crowd(sims: &mut [Simulated], (count, radius): (usize, f64), seed: u64) {
     let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed ^ 0xC20D);
     for s in sims.iter_mut() {
-        let robot = groupjoin::geometry::math::Point2::new(s.scene.robot.x, s.scene.robot.y);
-        let mut placed: Vec<_> = s.scene.people.iter().filter_map(|p| p.position()).collect();
-        let first = s.scene.people.iter().map(|p| p.id).max().map_or(0, |m| m + 1);
-        let crowd = groupjoin::sim::crowd::scatter(&mut rng, (robot, radius), &mut placed, count);
-        for (id, (p, yaw)) in (first..).zip(crowd) {
-            let (x, y, yaw) = (Some(p.x), Some(p.y), Some(yaw));
-            s.scene.people.push(groupjoin::scene::PersonSpec { id, x, y, yaw, bbox: None, path: Vec::new() });
-        }
+        add_bystanders(s, (count, radius), &mut rng);
+    }
+}
+
+/// Adds `count` bystanders facing anywhere to a scene, within `radius` metres of its robot
+/// ([`groupjoin::sim::crowd::scatter`]), with new ids; they belong to no group.
+pub(crate) fn add_bystanders<R: rand::Rng + ?Sized>(s: &mut Simulated, (count, radius): (usize, f64), rng: &mut R) {
+    let robot = groupjoin::geometry::math::Point2::new(s.scene.robot.x, s.scene.robot.y);
+    let mut placed: Vec<_> = s.scene.people.iter().filter_map(|p| p.position()).collect();
+    let first = s.scene.people.iter().map(|p| p.id).max().map_or(0, |m| m + 1);
+    let crowd = groupjoin::sim::crowd::scatter(rng, (robot, radius), &mut placed, count);
+    for (id, (p, yaw)) in (first..).zip(crowd) {
+        let (x, y, yaw) = (Some(p.x), Some(p.y), Some(yaw));
+        s.scene.people.push(groupjoin::scene::PersonSpec { id, x, y, yaw, bbox: None, path: Vec::new() });
     }
 }
 

@@ -175,6 +175,17 @@ pub(crate) struct TrainRankerArgs {
     /// Robot placements per recorded target group (each a scene of its own).
     #[arg(long, default_value_t = 3)]
     recorded_placements: u64,
+    /// Share of the simulated training scenes that get a crowd: 10 to --crowd-max
+    /// bystanders facing anywhere within --crowd-radius of the robot, as `eval grounding
+    /// --crowd` adds them (seeded by --train-seed).
+    #[arg(long, default_value_t = 0.0)]
+    crowd_share: f64,
+    /// Most bystanders a --crowd-share scene gets.
+    #[arg(long, default_value_t = 100)]
+    crowd_max: usize,
+    /// The radius the --crowd-share bystanders stand within, metres.
+    #[arg(long, default_value_t = 18.0)]
+    crowd_radius: f64,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -263,6 +274,7 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     } else {
         training_scenes(args.count, args.seed, args.goal_scenes)?
     };
+    let crowded = add_training_crowds(&mut sims, args)?;
     if args.recorded.recorded.is_some() {
         let datasets = args.recorded.load()?;
         // Placement seeds from 100 on: the evaluation's default seed (13) places the robot
@@ -274,7 +286,7 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     let train = samples(&sims, &labels, &cfg, args.train_seed)?;
     let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
     eprintln!(
-        "built {} samples ({rows} hypotheses; {}) in {:.1} s",
+        "built {} samples ({rows} hypotheses; {}; {crowded} of them in a crowd) in {:.1} s",
         train.len(),
         generator.describe(),
         t0.elapsed().as_secs_f64()
@@ -298,6 +310,32 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
     Ranker::from_dir(&out)?;
     report(&history, t0, "validation F1", &out);
     Ok(ExitCode::SUCCESS)
+}
+
+/// Gives `--crowd-share` of the simulated scenes a crowd; returns how many got one.
+fn add_training_crowds(sims: &mut [groupjoin::sim::Simulated], args: &TrainRankerArgs) -> anyhow::Result<usize> {
+    use rand::{RngExt, SeedableRng};
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&args.crowd_share),
+        "--crowd-share {}: a share between 0 and 1",
+        args.crowd_share
+    );
+    anyhow::ensure!(
+        args.crowd_radius.is_finite() && args.crowd_radius > 0.0,
+        "--crowd-radius {}: a positive number of metres",
+        args.crowd_radius
+    );
+    // Not the evaluation's stream (`add_crowd` seeds from the scene seed).
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.train_seed ^ 0x7C20_D5EED);
+    let mut crowded = 0;
+    for s in sims.iter_mut() {
+        if args.crowd_share > 0.0 && rng.random_bool(args.crowd_share) {
+            let count = rng.random_range(10..=args.crowd_max.max(10));
+            crate::grounding::add_bystanders(s, (count, args.crowd_radius), &mut rng);
+            crowded += 1;
+        }
+    }
+    Ok(crowded)
 }
 
 fn train_regression(data: &Path, out: &Path, ridge: f64) -> anyhow::Result<ExitCode> {
