@@ -29,8 +29,10 @@ pub const LOCAL_CONTEXT: usize = 32;
 pub const CHUNK: usize = 32;
 
 /// Hypotheses scored per forward pass in a crowd by a [`Readout::Shared`] model, whose
-/// readout is cheap enough that fewer, bigger passes save candle's per-op overhead.
-pub const SHARED_CHUNK: usize = 256;
+/// readout is cheap enough that fewer, bigger passes save candle's per-op overhead (the
+/// 200-person crowd of `examples/crowd.rs`, about 1,050 ranked candidates, ranked in a
+/// median 61 to 66 ms with 512, 64 to 68 with 384 and 67 to 80 with 256, same runs).
+pub const SHARED_CHUNK: usize = 512;
 
 /// The largest candidate ranked in a crowd: bigger ones (halves of the crowd, most of
 /// them) would each be a scene of their own size, and are given [`UNRANKED`].
@@ -162,6 +164,7 @@ mod tests {
         let model =
             GeoEncoder::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &candle_core::Device::Cpu)).unwrap();
         crate::train::reseed(&varmap, seed).unwrap();
+        crate::train::stir_zeros(&varmap, seed);
         model
     }
 
@@ -219,7 +222,14 @@ mod tests {
         // The shared readout never builds per-hypothesis keys and values for local scenes
         // (it works through the crowd's tokens); it must give what the gathered local
         // scenes give, with padding (sets of unequal size) and rows in any order.
-        let cfg = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, ..Config::default() };
+        for gaze_features in [false, true] {
+            let cfg = Config { dim: 16, heads: 2, embed_dim: 24, text_dim: 12, gaze_features, ..Config::default() };
+            factorised_scores_as_gathered(&cfg);
+        }
+    }
+
+    fn factorised_scores_as_gathered(cfg: &Config) {
+        let cfg = cfg.clone();
         assert_eq!(cfg.readout, Readout::Shared);
         let model = seeded_model(&cfg, 7);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
