@@ -123,6 +123,12 @@ pub struct Config {
     /// training on the selection seed.
     #[serde(default = "default_topology_word_prior")]
     pub topology_word_prior: f32,
+    /// Whether the shared readout also reads, for every person token, whom it looks at
+    /// and who looks at it ([`crate::readout::GAZE_FEATURES`]; default `false`, as files
+    /// without the field). A half of a table, or a queue cut in two, has members who look
+    /// at non-members close by.
+    #[serde(default)]
+    pub gaze_features: bool,
 }
 
 fn default_dim() -> usize {
@@ -166,6 +172,7 @@ impl Default for Config {
             readout_queries: default_queries(),
             count_penalty: default_count_penalty(),
             topology_word_prior: default_topology_word_prior(),
+            gaze_features: false,
         }
     }
 }
@@ -560,10 +567,7 @@ impl GeoEncoder {
             Readout::PerHypothesis => {
                 Head::PerHypothesis { membership: embedding(MEMBERSHIP_CODES, cfg.dim, vb.pp("membership"))?, layers }
             }
-            Readout::Shared => Head::Shared {
-                layers,
-                readout: Box::new(SharedReadout::new(cfg.dim, cfg.heads, cfg.readout_queries, vb.pp("readout"))?),
-            },
+            Readout::Shared => Head::Shared { layers, readout: Box::new(SharedReadout::new(cfg, vb.pp("readout"))?) },
         })
     }
 

@@ -11,7 +11,9 @@
 //!   per scene) plus a learned vector for its membership code and a linear map of a few
 //!   per-hypothesis token features ([`TOKEN_FEATURES`]: how near the nearest member is,
 //!   how many of its neighbours are members, how it faces the members' centroid and how
-//!   it faces like them). Projections are linear, so the per-hypothesis work is additions
+//!   it faces like them; with [`crate::Config::gaze_features`], how many of those it looks
+//!   at, and of those who look at it, are members: [`GAZE_FEATURES`]). Projections are
+//!   linear, so the per-hypothesis work is additions
 //!   and one attention over the tokens: hypotheses x people, not hypotheses x people^2;
 //! - the queries are the members' mean token, projected, plus one learned offset per
 //!   query: one can look for the members' common shape, another for the non-member that
@@ -25,6 +27,13 @@ use crate::model::{LANDMARK, MEMBER, MEMBERSHIP_CODES, PADDING};
 
 /// Per-hypothesis features of every token (listed in `token_features`).
 pub const TOKEN_FEATURES: usize = 6;
+
+/// The gaze features `token_features` adds with [`crate::Config::gaze_features`]: the
+/// share of members among the people a token looks at, and among those who look at it.
+pub const GAZE_FEATURES: usize = 2;
+
+/// Reach of a look, metres: people farther off are not what someone looks at in a group.
+pub const GAZE_REACH_M: f64 = 2.0;
 
 /// Widths, in metres, of the neighbourhoods whose share of members is a token feature.
 pub const NEIGHBOURHOODS_M: [f64; 2] = [1.0, 2.5];
@@ -71,16 +80,23 @@ pub(crate) struct ReadoutInput<'a> {
 ///
 /// # Errors
 /// candle's, for mismatched shapes.
-pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership: &Tensor) -> Result<Tensor> {
+pub(crate) fn token_features(
+    input: &ReadoutInput<'_>,
+    rows: &Tensor,
+    membership: &Tensor,
+    gaze: bool,
+) -> Result<Tensor> {
     let (r, n) = membership.dims2()?;
+    let width = TOKEN_FEATURES + if gaze { GAZE_FEATURES } else { 0 };
+    let reach = gaze.then_some((GAZE_REACH_M / input.scale) as f32);
     let codes: Vec<u32> = membership.flatten_all()?.to_vec1()?;
     let rows: Vec<u32> = rows.to_vec1()?;
     let pos: Vec<f32> = input.positions.flatten_all()?.to_vec1()?;
     let fac: Vec<f32> = input.facing.flatten_all()?.to_vec1()?;
     let widths = NEIGHBOURHOODS_M.map(|w| (input.scale / w) as f32);
     let gauss = |d: f32| widths.map(|k| (-0.5 * (d * k).powi(2)).exp());
-    let mut out = vec![0f32; r * n * TOKEN_FEATURES];
-    let rows = rows.iter().zip(codes.chunks(n)).zip(out.chunks_mut(n * TOKEN_FEATURES));
+    let mut out = vec![0f32; r * n * width];
+    let rows = rows.iter().zip(codes.chunks(n)).zip(out.chunks_mut(n * width));
     match input.index {
         // Local scenes of one crowd: every pair's weights once, looked up per hypothesis.
         Some(index) => {
@@ -95,6 +111,9 @@ pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership
                 let pair = |i: usize, j: usize| pairs[slot[i].unwrap_or(0) * m + slot[j].unwrap_or(0)];
                 let scene = (&pos[b * n * 2..][..n * 2], &fac[b * n * 3..][..n * 3]);
                 hypothesis_token_features(code, scene, pair, out);
+                if let Some(reach) = reach {
+                    gaze_features(code, scene, |i, j| pair(i, j).0, reach, out);
+                }
             }
         }
         None => {
@@ -105,16 +124,20 @@ pub(crate) fn token_features(input: &ReadoutInput<'_>, rows: &Tensor, membership
                 let pair = |i: usize, j: usize| (dist[i * n + j], gauss(dist[i * n + j]));
                 let scene = (&pos[b * n * 2..][..n * 2], &fac[b * n * 3..][..n * 3]);
                 hypothesis_token_features(code, scene, pair, out);
+                if let Some(reach) = reach {
+                    gaze_features(code, scene, |i, j| dist[i * n + j], reach, out);
+                }
             }
         }
     }
-    Tensor::from_vec(out, (r, n, TOKEN_FEATURES), membership.device())
+    Tensor::from_vec(out, (r, n, width), membership.device())
 }
 
 /// [`token_features`] of one hypothesis: its membership codes `(N)`, its scene's
 /// positions `(N, 2)` and facings `(N, 3)`, and `pair(i, j)`, the distance between
 /// tokens `i` and `j` with its Gaussian weight at each of [`NEIGHBOURHOODS_M`]; into
-/// `out (N, 6)`. Padding tokens keep zeros.
+/// the first [`TOKEN_FEATURES`] of each token's `out.len() / N` values. Padding tokens
+/// keep zeros.
 fn hypothesis_token_features(
     code: &[u32],
     (pos, fac): (&[f32], &[f32]),
@@ -132,7 +155,8 @@ fn hypothesis_token_features(
     let (cx, cy) = (cx / (count + 1e-6), cy / (count + 1e-6));
     let norm = (fx * fx + fy * fy).sqrt() + 1e-6;
     let (fx, fy) = (fx / norm, fy / norm);
-    for (i, f) in out.chunks_mut(TOKEN_FEATURES).enumerate().filter(|(i, _)| code[*i] != PADDING) {
+    let width = out.len() / n;
+    for (i, f) in out.chunks_mut(width).enumerate().filter(|(i, _)| code[*i] != PADDING) {
         let mut nearest = FAR as f32;
         let mut share = [(0f32, 0f32); 2];
         for j in (0..n).filter(|&j| j != i && code[j] < LANDMARK) {
@@ -159,6 +183,46 @@ fn hypothesis_token_features(
     }
 }
 
+/// The [`GAZE_FEATURES`] of one hypothesis, after its [`TOKEN_FEATURES`] in each
+/// token's values of `out`: for every person token, the share of members among the people
+/// it looks at, and among the people who look at it. A look at `j` from `i` weighs
+/// `(1 - (d / reach)^2)^2` by distance (`dist(i, j)`, scale units) times the squared cosine
+/// between `i`'s facing and the direction to `j`, in front only; an unknown facing looks
+/// at nobody. Shares are of the weight, zero when nobody is looked at.
+fn gaze_features(
+    code: &[u32],
+    (pos, fac): (&[f32], &[f32]),
+    dist: impl Fn(usize, usize) -> f32,
+    reach: f32,
+    out: &mut [f32],
+) {
+    let n = code.len();
+    let width = out.len() / n;
+    let person = |i: usize| code[i] < LANDMARK;
+    // How much `i` looks at `j`.
+    let look = |i: usize, j: usize| {
+        let d = dist(i, j);
+        if d >= reach || d <= 1e-6 || fac[3 * i + 2] == 0.0 {
+            return 0.0;
+        }
+        let c = (fac[3 * i] * (pos[2 * j] - pos[2 * i]) + fac[3 * i + 1] * (pos[2 * j + 1] - pos[2 * i + 1])) / d;
+        let near = 1.0 - (d / reach).powi(2);
+        if c > 0.0 { near * near * c * c } else { 0.0 }
+    };
+    for i in (0..n).filter(|&i| person(i)) {
+        let (mut at, mut by) = ((0f32, 0f32), (0f32, 0f32));
+        for j in (0..n).filter(|&j| j != i && person(j)) {
+            let m = if code[j] == MEMBER { 1.0 } else { 0.0 };
+            let (w_at, w_by) = (look(i, j), look(j, i));
+            at = (at.0 + w_at * m, at.1 + w_at);
+            by = (by.0 + w_by * m, by.1 + w_by);
+        }
+        let f = &mut out[i * width + TOKEN_FEATURES..][..GAZE_FEATURES];
+        f[0] = at.0 / (at.1 + 1e-3);
+        f[1] = by.0 / (by.1 + 1e-3);
+    }
+}
+
 /// The readout: membership-carrying keys and values, queries from the members' mean.
 #[derive(Debug, Clone)]
 pub(crate) struct SharedReadout {
@@ -172,6 +236,10 @@ pub(crate) struct SharedReadout {
     membership_v: Embedding,
     features_k: Linear,
     features_v: Linear,
+    /// The gaze features' key and value maps, `(d, GAZE_FEATURES)` each, with
+    /// [`crate::Config::gaze_features`]; they start at zero, so a ranker fine-tuned with
+    /// them starts as the ranker it came from.
+    gaze: Option<(Tensor, Tensor)>,
     queries: Tensor,
     norm2: LayerNorm,
     up: Linear,
@@ -180,7 +248,8 @@ pub(crate) struct SharedReadout {
 }
 
 impl SharedReadout {
-    pub(crate) fn new(dim: usize, heads: usize, queries: usize, vb: VarBuilder) -> Result<Self> {
+    pub(crate) fn new(cfg: &crate::Config, vb: VarBuilder) -> Result<Self> {
+        let (dim, heads, queries) = (cfg.dim, cfg.heads, cfg.readout_queries);
         if queries == 0 {
             candle_core::bail!("config.readout_queries must be at least 1");
         }
@@ -195,6 +264,12 @@ impl SharedReadout {
             membership_v: embedding(MEMBERSHIP_CODES, dim, vb.pp("membership_v"))?,
             features_k: linear_no_bias(TOKEN_FEATURES, dim, vb.pp("features_k"))?,
             features_v: linear_no_bias(TOKEN_FEATURES, dim, vb.pp("features_v"))?,
+            gaze: if cfg.gaze_features {
+                let zero = |name: &str| vb.pp(name).get_with_hints((dim, GAZE_FEATURES), "weight", Init::Const(0.0));
+                Some((zero("gaze_k")?, zero("gaze_v")?))
+            } else {
+                None
+            },
             queries: vb.get_with_hints((queries, dim), "queries", Init::Randn { mean: 0.0, stdev: 0.5 })?,
             norm2: LayerNorm::new(dim, vb.pp("norm2"))?,
             up: linear(dim, 2 * dim, vb.pp("mlp.up"))?,
@@ -224,14 +299,15 @@ impl SharedReadout {
         let codes = Tensor::eye(MEMBERSHIP_CODES, DType::F32, membership.device())?
             .index_select(&membership.flatten_all()?, 0)?
             .reshape((r, n, MEMBERSHIP_CODES))?;
-        let per = Tensor::cat(&[&codes, &token_features(input, rows, membership)?], 2)?;
-        let per_kv = Tensor::cat(
-            &[
-                &Tensor::cat(&[self.membership_k.embeddings(), self.membership_v.embeddings()], 1)?,
-                &Tensor::cat(&[self.features_k.weight(), self.features_v.weight()], 0)?.t()?,
-            ],
-            0,
-        )?;
+        let per = Tensor::cat(&[&codes, &token_features(input, rows, membership, self.gaze.is_some())?], 2)?;
+        let mut maps = vec![
+            Tensor::cat(&[self.membership_k.embeddings(), self.membership_v.embeddings()], 1)?,
+            Tensor::cat(&[self.features_k.weight(), self.features_v.weight()], 0)?.t()?,
+        ];
+        if let Some((k, v)) = &self.gaze {
+            maps.push(Tensor::cat(&[k, v], 0)?.t()?);
+        }
+        let per_kv = Tensor::cat(&maps, 0)?;
         // Keys and values of the scene tokens in one product (both layers have biases).
         let biases: Option<Vec<Tensor>> = [&self.k, &self.v].iter().map(|l| l.bias().cloned()).collect();
         let scene_kv = Linear::new(
@@ -364,8 +440,8 @@ mod tests {
         (t(positions, (1, n, 2)), t(facing.to_vec(), (1, n, 3)), t(distances, (1, n, n)), mask)
     }
 
-    #[test]
-    fn token_features_see_the_members_around_each_token() {
+    /// [`token_features`] of the [`input`] scene for one hypothesis's codes: `(N, width)`.
+    fn features_of(codes: [u32; 5], gaze: bool) -> Vec<Vec<f32>> {
         let device = Device::Cpu;
         let (positions, facing, distances, mask) = input(&device);
         let tokens = Tensor::zeros((1, 5, 4), DType::F32, &device).unwrap();
@@ -379,9 +455,40 @@ mod tests {
             scale: 4.0,
         };
         let rows = Tensor::zeros(1, DType::U32, &device).unwrap();
-        let membership = Tensor::new(&[[MEMBER, MEMBER, NON_MEMBER, LANDMARK, PADDING]], &device).unwrap();
-        let f: Vec<Vec<Vec<f32>>> = token_features(&input, &rows, &membership).unwrap().to_vec3().unwrap();
-        let f = &f[0];
+        let membership = Tensor::new(&[codes], &device).unwrap();
+        token_features(&input, &rows, &membership, gaze).unwrap().to_vec3().unwrap().remove(0)
+    }
+
+    #[test]
+    fn gaze_features_say_whom_each_person_looks_at() {
+        // People at x = 0 and 1 m facing +x and at 2 m facing -x, a landmark, padding; a
+        // look reaches 2 m, so the first looks at the second, who looks at the third, who
+        // looks back.
+        let features = |codes: [u32; 5]| {
+            let f = features_of(codes, true);
+            assert!(f.iter().all(|t| t.len() == TOKEN_FEATURES + GAZE_FEATURES));
+            f
+        };
+        let close = |a: f32, b: f32| (a - b).abs() < 1e-2;
+        let pair = features([MEMBER, MEMBER, NON_MEMBER, LANDMARK, PADDING]);
+        let gaze = |f: &Vec<f32>| (f[TOKEN_FEATURES], f[TOKEN_FEATURES + 1]);
+        let is = |f: &Vec<f32>, (at, by): (f32, f32)| close(gaze(f).0, at) && close(gaze(f).1, by);
+        // The second member looks at the outsider, looked at by the first and by it; the
+        // outsider looks at a member who looks back: a sign it belongs in.
+        assert!(is(&pair[0], (1.0, 0.0)) && is(&pair[1], (0.0, 0.5)) && is(&pair[2], (1.0, 1.0)), "{pair:?}");
+        assert_eq!(gaze(&pair[3]), (0.0, 0.0), "a landmark looks at nobody");
+        // The first alone: it looks at someone left out.
+        let alone = features([MEMBER, NON_MEMBER, NON_MEMBER, LANDMARK, PADDING]);
+        assert!(is(&alone[0], (0.0, 0.0)) && is(&alone[1], (0.0, 0.5)) && is(&alone[2], (0.0, 0.0)), "{alone:?}");
+        // The first six features are those without gaze.
+        let plain = features_of([MEMBER, MEMBER, NON_MEMBER, LANDMARK, PADDING], false);
+        assert!(plain.iter().zip(&pair).all(|(a, b)| a[..] == b[..TOKEN_FEATURES]));
+    }
+
+    #[test]
+    fn token_features_see_the_members_around_each_token() {
+        let f = features_of([MEMBER, MEMBER, NON_MEMBER, LANDMARK, PADDING], false);
+        let f = &f;
         // The features keep small guards against division by zero: hence the tolerance.
         let close = |a: f32, b: f64| (f64::from(a) - b).abs() < 1e-2;
         // The outsider stands 1 m (0.25 units) from the nearest member, and all its

@@ -197,6 +197,26 @@ where
     Ok((model, history))
 }
 
+/// Test models: the variables that start at zero (the gaze maps, which a fine-tune starts
+/// from nothing) drawn uniform in (-0.5, 0.5), seeded, so that tests exercise them.
+#[cfg(test)]
+pub(crate) fn stir_zeros(varmap: &VarMap, seed: u64) {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5717);
+    let data = varmap.data().lock().expect("lock");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &data[name];
+        let zero =
+            var.as_tensor().abs().and_then(|t| t.max_all()).and_then(|t| t.to_scalar::<f32>()).expect("max") == 0.0;
+        if zero && name.contains("gaze") {
+            let values: Vec<f32> = (0..var.elem_count()).map(|_| rng.random_range(-0.5..0.5)).collect();
+            var.set(&Tensor::from_vec(values, var.shape(), var.device()).expect("tensor")).expect("set");
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -249,6 +269,7 @@ mod tests {
         for readout in [Readout::PerHypothesis, Readout::Shared] {
             every_variable_gets_a_gradient_with(&tiny(2, readout));
         }
+        every_variable_gets_a_gradient_with(&Config { gaze_features: true, ..tiny(2, Readout::Shared) });
     }
 
     fn every_variable_gets_a_gradient_with(cfg: &Config) {
@@ -257,6 +278,7 @@ mod tests {
         let device = Device::Cpu;
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
         reseed(&varmap, 3).expect("reseed");
+        stir_zeros(&varmap, 3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let samples = [sample(&mut rng, &cfg, 6, 5, 0), sample(&mut rng, &cfg, 8, 7, 2)];
         let refs: Vec<&Sample> = samples.iter().collect();
@@ -277,6 +299,7 @@ mod tests {
         for readout in [Readout::PerHypothesis, Readout::Shared] {
             scores_do_not_depend_on_padding_with(&tiny(1, readout));
         }
+        scores_do_not_depend_on_padding_with(&Config { gaze_features: true, ..tiny(1, Readout::Shared) });
     }
 
     fn scores_do_not_depend_on_padding_with(cfg: &Config) {
@@ -284,6 +307,7 @@ mod tests {
         let varmap = VarMap::new();
         let device = Device::Cpu;
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
+        stir_zeros(&varmap, 9);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let (small, big) = (sample(&mut rng, &cfg, 5, 4, 1), sample(&mut rng, &cfg, 11, 9, 1));
         let ranker = crate::Ranker::from_model(model);
