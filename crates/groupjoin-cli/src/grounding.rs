@@ -244,6 +244,12 @@ pub(crate) fn add_crowd(sims: &mut [Simulated], (count, radius): (usize, f64), s
     }
 }
 
+/// Refuses a `--crowd-radius` that is not a positive number of metres.
+pub(crate) fn check_crowd_radius(radius: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(radius.is_finite() && radius > 0.0, "--crowd-radius {radius}: a positive number of metres");
+    Ok(())
+}
+
 /// Adds `count` bystanders facing anywhere to a scene, within `radius` metres of its robot
 /// ([`groupjoin::sim::crowd::scatter`]), with new ids; they belong to no group.
 pub(crate) fn add_bystanders<R: rand::Rng + ?Sized>(s: &mut Simulated, (count, radius): (usize, f64), rng: &mut R) {
@@ -302,11 +308,7 @@ pub(crate) fn eval_grounding(
         turn_robots(&mut sims, turn);
     }
     if let Some(crowd) = crowd {
-        anyhow::ensure!(
-            crowd.1.is_finite() && crowd.1 > 0.0,
-            "--crowd-radius {}: a positive number of metres",
-            crowd.1
-        );
+        check_crowd_radius(crowd.1)?;
         add_crowd(&mut sims, crowd, seed);
         let mean = sims.iter().map(|s| s.scene.people.len()).sum::<usize>() as f64 / sims.len().max(1) as f64;
         println!(

@@ -320,11 +320,7 @@ fn add_training_crowds(sims: &mut [groupjoin::sim::Simulated], args: &TrainRanke
         "--crowd-share {}: a share between 0 and 1",
         args.crowd_share
     );
-    anyhow::ensure!(
-        args.crowd_radius.is_finite() && args.crowd_radius > 0.0,
-        "--crowd-radius {}: a positive number of metres",
-        args.crowd_radius
-    );
+    crate::grounding::check_crowd_radius(args.crowd_radius)?;
     // Not the evaluation's stream (`add_crowd` seeds from the scene seed).
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.train_seed ^ 0x7C20_D5EED);
     let mut crowded = 0;

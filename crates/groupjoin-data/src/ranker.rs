@@ -283,6 +283,11 @@ impl Prepared {
         Ok(Self { features, people, candidates, members, robot, landmarks })
     }
 
+    /// The scene as the ranker's input: what a crowd's local scenes are cut from.
+    fn input(&self) -> SceneInput<'_> {
+        SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks }
+    }
+
     fn with_candidates(&self, candidates: Vec<Vec<u32>>) -> Result<Self> {
         let members = candidates.iter().map(|h| self.features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
         Ok(Self { candidates, members, ..self.clone() })
@@ -307,8 +312,14 @@ impl Prepared {
     /// # Errors
     /// The ranker's.
     pub fn rank(&self, model: &GeoEncoder, text: &TextFeatures) -> groupjoin_ranker::Result<Ranking> {
-        let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
-        groupjoin_ranker::rank_scene_with(model, &scene, &self.features, (&self.candidates, &self.members), text, None)
+        groupjoin_ranker::rank_scene_with(
+            model,
+            &self.input(),
+            &self.features,
+            (&self.candidates, &self.members),
+            text,
+            None,
+        )
     }
 
     /// What `ranking` (of these candidates, for `instruction`) says about whether the
@@ -360,11 +371,10 @@ impl Prepared {
         text: &TextFeatures,
         extra: Option<&[f32]>,
     ) -> groupjoin_ranker::Result<Ranking> {
-        let scene = SceneInput { robot: self.robot, people: &self.people, landmarks: &self.landmarks };
         let (candidates, members) = (&self.candidates, &self.members);
         groupjoin_ranker::rank_instruction_with(
             model,
-            &scene,
+            &self.input(),
             &self.features,
             (candidates, members),
             instruction,

@@ -61,15 +61,21 @@ fn members_of<'a>(candidate: &[PersonId], people: &'a [Person]) -> Vec<&'a Perso
     people.iter().filter(|p| ids.binary_search(&p.id).is_ok()).collect()
 }
 
+/// Whether the member at `i` of `members` stands beyond `reach` metres of every other.
+fn stands_apart(members: &[&Person], i: usize, reach: f64) -> bool {
+    let me = members[i].position;
+    members.iter().enumerate().all(|(k, p)| k == i || (p.position - me).norm() > reach)
+}
+
 /// Whether the member at `i` of `members` attends with the others: it stands within reach
 /// of one of them, and its facing is unknown, points into the group, or follows the
 /// facing of most of its nearest fellow members (a row's or a line's neighbours; at a
 /// table, those across face the other way, so the whole group is no guide).
 fn attends(members: &[&Person], i: usize, params: &AttendingParams) -> bool {
-    let others: Vec<&Person> = members.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, p)| *p).collect();
-    if others.iter().all(|p| (p.position - members[i].position).norm() > params.reach) {
+    if stands_apart(members, i, params.reach) {
         return false;
     }
+    let others: Vec<&Person> = members.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, p)| *p).collect();
     let Some(yaw) = members[i].yaw else { return true };
     let n = others.len() as f64;
     let c = Point2::new(
@@ -138,7 +144,7 @@ pub fn without_one_stray(candidate: &[PersonId], people: &[Person], params: &Att
         .collect()
 }
 
-/// How far apart facing rays must point for [`focal_point`] to place where they meet:
+/// How far apart facing rays must point for [`facing_strays`] to place where they meet:
 /// the smaller eigenvalue of the summed ray projectors, per ray (for two rays `t` apart,
 /// `(1 - cos t) / 2`: 0.15 is 46 degrees; a row facing a stage a few metres off stays
 /// below). Below it the least-squares point runs off along the rays, and the mean facing
@@ -182,11 +188,11 @@ fn facing_strays(members: &[&Person], turn: f64, reach: f64) -> Vec<usize> {
     let d_all: Vector2 = known.map(|r| r.d).sum();
     let n_all = rays.iter().flatten().count();
     let faces = |i: usize| {
-        let me = members[i].position;
-        if members.iter().enumerate().all(|(k, p)| k == i || (p.position - me).norm() > reach) {
+        if stands_apart(members, i, reach) {
             return false;
         }
-        let Some(ray) = &rays[i] else { return true };
+        let (Some(ray), Some(yaw)) = (&rays[i], members[i].yaw) else { return true };
+        let me = members[i].position;
         let (a, n) = (a_all - ray.m, n_all - 1);
         let focal = (n >= 2 && min_eigenvalue(&a) >= MIN_CONVERGENCE * n as f64)
             .then(|| a.try_inverse().map(|inv| Point2::from(inv * (b_all - ray.m * ray.at.coords))))
@@ -195,7 +201,6 @@ fn facing_strays(members: &[&Person], turn: f64, reach: f64) -> Vec<usize> {
                 let others = rays.iter().enumerate().filter(|(k, _)| *k != i).filter_map(|(_, r)| r.as_ref());
                 2 * others.filter(|r| (f - r.at).dot(&r.d) > 0.0).count() > n
             });
-        let yaw = members[i].yaw.unwrap_or_default();
         match focal {
             Some(f) => heading_of(&(f - me)).is_some_and(|to| angle_between(yaw, to) <= turn),
             None => heading_of(&(d_all - ray.d)).is_none_or(|mean| angle_between(yaw, mean) <= turn),

@@ -101,7 +101,7 @@ pub fn with_attending(candidates: Vec<Vec<PersonId>>, people: &[Person]) -> Vec<
         .flat_map(|c| {
             let mut more = crate::attending::without_one_stray(c, people, &params);
             more.extend(crate::attending_core(c, people, &params));
-            more.extend(crate::attending::facing_core(c, people, &params));
+            more.extend(crate::facing_core(c, people, &params));
             more
         })
         .collect();

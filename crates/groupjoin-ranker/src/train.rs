@@ -197,8 +197,9 @@ where
     Ok((model, history))
 }
 
-/// Test models: the variables that start at zero (the gaze maps, which a fine-tune starts
-/// from nothing) drawn uniform in (-0.5, 0.5), seeded, so that tests exercise them.
+/// Test models: the gaze maps, which start at zero (a fine-tune starts from the model it
+/// came from, and [`reseed`] keeps a zero variable zero), drawn uniform in (-0.5, 0.5),
+/// seeded, so that tests exercise them.
 #[cfg(test)]
 pub(crate) fn stir_zeros(varmap: &VarMap, seed: u64) {
     use rand::{RngExt, SeedableRng};
@@ -206,14 +207,10 @@ pub(crate) fn stir_zeros(varmap: &VarMap, seed: u64) {
     let data = varmap.data().lock().expect("lock");
     let mut names: Vec<&String> = data.keys().collect();
     names.sort();
-    for name in names {
+    for name in names.into_iter().filter(|n| n.contains("gaze")) {
         let var = &data[name];
-        let zero =
-            var.as_tensor().abs().and_then(|t| t.max_all()).and_then(|t| t.to_scalar::<f32>()).expect("max") == 0.0;
-        if zero && name.contains("gaze") {
-            let values: Vec<f32> = (0..var.elem_count()).map(|_| rng.random_range(-0.5..0.5)).collect();
-            var.set(&Tensor::from_vec(values, var.shape(), var.device()).expect("tensor")).expect("set");
-        }
+        let values: Vec<f32> = (0..var.elem_count()).map(|_| rng.random_range(-0.5..0.5)).collect();
+        var.set(&Tensor::from_vec(values, var.shape(), var.device()).expect("tensor")).expect("set");
     }
 }
 
