@@ -35,7 +35,7 @@ use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel, PoseCheck, Preference};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
 use groupjoin_ranker::appearance::AppearanceModel;
-use groupjoin_ranker::evidence::Evidence;
+use groupjoin_ranker::evidence::{Evidence, NamedPlace};
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
 use groupjoin_text::{EmbeddingCache, TextEncoder, TextEncoding};
@@ -68,6 +68,9 @@ pub struct Pipeline {
     /// One query at a time in the model passes (see the module docs).
     models: Mutex<()>,
 }
+
+/// The place an instruction names and the phrase's sentence embedding.
+type PlacePhrase = (String, Vec<f32>);
 
 impl Pipeline {
     /// Loads `text-encoder/`, `ranker/`, `goal/` and `preference/` (where real people
@@ -199,7 +202,7 @@ impl Pipeline {
         timing.hypotheses = ms(t);
         let gate = self.models();
         let t = Instant::now();
-        let (instruction, landmarks) = self.encode(observation, text)?;
+        let (instruction, landmarks, place) = self.encode(observation, text)?;
         timing.text = ms(t);
         let t = Instant::now();
         // Unless the instruction is relative to the robot, the ranker sees it turned to the
@@ -225,7 +228,12 @@ impl Pipeline {
             .map(|p| (p.position, p.facing()))
             .collect();
         let evidence =
-            Evidence::new(&ranking.scores, &best, &ranking.topology_probs, text, &instruction.embedding, &landmarks);
+            Evidence::new(&ranking.scores, &best, &ranking.topology_probs, text, &instruction.embedding, &landmarks)
+                .with_place(
+                    place.as_ref().map(|(phrase, embedding)| NamedPlace { phrase, embedding }),
+                    &landmarks,
+                    &observation.landmarks.iter().map(|l| l.label.as_str()).collect::<Vec<_>>(),
+                );
         let status = if !nobody && confidence.fits_evidence(&ranking.scores, &evidence) {
             GroundingStatus::Ok
         } else {
@@ -288,11 +296,18 @@ impl Pipeline {
         Ok((Some(cue.prior(&ids, candidates, model.config().fusion_weight)), nobody))
     }
 
-    /// The instruction's encoding and the landmarks' inputs, both from their caches when
-    /// seen before.
-    fn encode(&self, observation: &Observation, text: &str) -> Result<(TextEncoding, Vec<LandmarkInput>)> {
-        let labels: Vec<&str> = observation.landmarks.iter().map(|l| l.label.as_str()).collect();
-        let (instruction, embedded) = match self.cached_instruction(text) {
+    /// The instruction's encoding, the landmarks' inputs and the embedding of the place
+    /// the instruction names ([`groupjoin_ranker::evidence::named_place`]), all from their
+    /// caches when seen before (the place is encoded and cached as a label is).
+    fn encode(
+        &self,
+        observation: &Observation,
+        text: &str,
+    ) -> Result<(TextEncoding, Vec<LandmarkInput>, Option<PlacePhrase>)> {
+        let place = groupjoin_ranker::evidence::named_place(text);
+        let mut labels: Vec<&str> = observation.landmarks.iter().map(|l| l.label.as_str()).collect();
+        labels.extend(place.as_deref());
+        let (instruction, mut embedded) = match self.cached_instruction(text) {
             Some(instruction) => (instruction, self.labels.embed_all(&self.text, &labels)?),
             None => {
                 let (instruction, embedded) = self.labels.encode_with_labels(&self.text, text, &labels)?;
@@ -300,13 +315,14 @@ impl Pipeline {
                 (instruction, embedded)
             }
         };
+        let place = place.and_then(|phrase| Some((phrase, embedded.pop()?)));
         let landmarks = observation
             .landmarks
             .iter()
             .zip(embedded)
             .map(|(l, label_embedding)| LandmarkInput { label_embedding, outline: l.outline.clone() })
             .collect();
-        Ok((instruction, landmarks))
+        Ok((instruction, landmarks, place))
     }
 
     fn cached_instruction(&self, text: &str) -> Option<TextEncoding> {

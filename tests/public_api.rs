@@ -189,13 +189,19 @@ fn a_count_in_the_instruction_picks_the_group_of_that_size() {
     assert!((0.0..=1.0).contains(&grounding.probability));
 }
 
-#[test]
-fn asking_for_a_group_that_is_not_there_says_so() {
+/// The shipped pipeline, and the venue's queue alone at its coffee stall.
+fn the_queue_alone() -> (Pipeline, Observation) {
     let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
-    // Only the queue at the coffee stall, and a request for a conversation by a fountain.
     let v = venue();
     let obs = Observation::top_down(v.observation.robot, v.queue.clone())
         .with_landmark("coffee stall", square(5.0, 0.0, 0.4));
+    (pipeline, obs)
+}
+
+#[test]
+fn asking_for_a_group_that_is_not_there_says_so() {
+    // Only the queue at the coffee stall, and a request for a conversation by a fountain.
+    let (pipeline, obs) = the_queue_alone();
     let goal = pipeline.join_goal(&obs, "Join the people chatting by the fountain.").unwrap();
     let grounding = goal.grounding.unwrap();
     assert_eq!(
@@ -209,4 +215,16 @@ fn asking_for_a_group_that_is_not_there_says_so() {
     let asked = pipeline.join_goal(&obs, "Join the queue at the coffee stall.").unwrap();
     assert_eq!(asked.grounding.unwrap().status, groupjoin::scene::GroundingStatus::Ok);
     assert!(asked.grounding.unwrap().probability > 0.5);
+}
+
+#[test]
+fn a_queue_at_a_place_not_in_view_is_not_there() {
+    let (pipeline, obs) = the_queue_alone();
+    // The right topology, at a place nobody in view is at.
+    let elsewhere = pipeline.join_goal(&obs, "Join the queue at the fountain.").unwrap();
+    assert_eq!(elsewhere.grounding.unwrap().status, groupjoin::scene::GroundingStatus::NoGroupFits);
+    assert!(!elsewhere.found());
+    // A typing slip in the place's name is still that place.
+    let slipped = pipeline.join_goal(&obs, "Join the queue at the cofee stal.").unwrap();
+    assert_eq!(slipped.grounding.unwrap().status, groupjoin::scene::GroundingStatus::Ok);
 }

@@ -178,6 +178,7 @@ impl Tallies {
         tally(&mut self.geometry, &r.geometry);
         let confidence = ranker.confidence();
         let instruction = &s.sim.scene.instruction;
+        let place = labels.place(instruction)?;
         for ((slot, k), cue) in self
             .calibration
             .iter_mut()
@@ -187,7 +188,7 @@ impl Tallies {
             let Some(k) = k else { continue };
             slot.0.push(confidence.probability(&k.scores));
             slot.1.push(!s.absent && groupjoin::eval::grounding::same_set(&c[k.best], &truth.group));
-            let evidence = r.prepared.evidence(k, instruction, text);
+            let evidence = r.prepared.evidence(k, instruction, text, place.as_ref());
             slot.2 += usize::from(cue || !confidence.fits_evidence(&k.scores, &evidence));
         }
         self.gate_right += usize::from((r.cue.gate > 0.5) == s.refers);

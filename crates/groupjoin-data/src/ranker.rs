@@ -46,6 +46,17 @@ impl<'a> Labels<'a> {
         Self { encoder, cache: EmbeddingCache::with_capacity(usize::MAX) }
     }
 
+    /// The place `instruction` names ([`groupjoin_ranker::evidence::named_place`]) and its
+    /// embedding, `None` when it names none.
+    ///
+    /// # Errors
+    /// The encoder's.
+    pub fn place(&self, instruction: &str) -> Result<Option<(String, Vec<f32>)>> {
+        let Some(place) = groupjoin_ranker::evidence::named_place(instruction) else { return Ok(None) };
+        let embedding = self.cache.embed_all(self.encoder, &[place.as_str()])?.pop().unwrap_or_default();
+        Ok(Some((place, embedding)))
+    }
+
     /// The ranker's landmark inputs of a scene.
     ///
     /// # Errors
@@ -257,6 +268,8 @@ pub struct Prepared {
     /// are built from.
     robot: groupjoin_geometry::Pose2,
     landmarks: Vec<LandmarkInput>,
+    /// The landmarks' labels, in the same order (the evidence spells places out).
+    labels: Vec<String>,
 }
 
 impl Prepared {
@@ -280,7 +293,8 @@ impl Prepared {
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
         let candidates = candidates(&people)?;
         let members = candidates.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { features, people, candidates, members, robot, landmarks })
+        let labels = scene.landmarks.iter().map(|l| l.label.clone()).collect();
+        Ok(Self { features, people, candidates, members, robot, landmarks, labels })
     }
 
     /// The scene as the ranker's input: what a crowd's local scenes are cut from.
@@ -323,12 +337,14 @@ impl Prepared {
     }
 
     /// What `ranking` (of these candidates, for `instruction`) says about whether the
-    /// asked-for group is in view ([`groupjoin_ranker::evidence`]).
+    /// asked-for group is in view ([`groupjoin_ranker::evidence`]), with the place the
+    /// instruction names and its embedding ([`Labels::place`]).
     pub fn evidence(
         &self,
         ranking: &Ranking,
         instruction: &str,
         text: &TextFeatures,
+        place: Option<&(String, Vec<f32>)>,
     ) -> groupjoin_ranker::evidence::Evidence {
         let best: Vec<_> = self.candidates[ranking.best]
             .iter()
@@ -341,6 +357,11 @@ impl Prepared {
             instruction,
             &text.embedding,
             &self.landmarks,
+        )
+        .with_place(
+            place.map(|(phrase, embedding)| groupjoin_ranker::evidence::NamedPlace { phrase, embedding }),
+            &self.landmarks,
+            &self.labels.iter().map(String::as_str).collect::<Vec<_>>(),
         )
     }
 

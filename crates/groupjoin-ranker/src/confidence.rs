@@ -19,7 +19,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::evidence::{EVIDENCE_FEATURES, Evidence};
+use crate::evidence::{Evidence, LOGISTIC_FEATURES};
 use crate::{RankerError, Result};
 
 /// The calibration file's name in a ranker directory.
@@ -49,12 +49,17 @@ pub struct Confidence {
 /// ranking's [`Evidence`], and the probability above which "no group fits" is answered.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AbsentModel {
-    /// Logistic weights on [`Evidence::features`].
+    /// Logistic weights on the first [`LOGISTIC_FEATURES`] of [`Evidence::features`].
     pub weights: Vec<f64>,
     /// Logistic bias.
     pub bias: f64,
     /// "No group fits" from this probability of absence up.
     pub threshold: f64,
+    /// "No group fits" also when the instruction names a place ([`Evidence::features`]
+    /// 12) that no label in view is by more than this (feature 13). `None` (files fitted
+    /// before it): the probability alone decides.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub place_mismatch_above: Option<f64>,
 }
 
 impl AbsentModel {
@@ -65,33 +70,57 @@ impl AbsentModel {
 
     /// Whether "no group fits".
     pub fn absent(&self, evidence: &Evidence) -> bool {
-        self.probability(evidence) >= self.threshold
+        self.probability(evidence) >= self.threshold || self.misplaced(evidence)
+    }
+
+    /// Whether the instruction names a place that no label in view is.
+    fn misplaced(&self, evidence: &Evidence) -> bool {
+        self.place_mismatch_above.is_some_and(|t| evidence.features[12] > 0.5 && evidence.features[13] > t)
     }
 
     /// Fits the model to `examples` (evidence, whether the asked-for group was absent)
-    /// and sets the threshold so that a share `false_absent` of the present examples is
-    /// called absent.
+    /// and sets each of its two thresholds so that a share `false_absent` of the present
+    /// examples is called absent by it (at most twice that by either).
     pub fn fit(examples: &[(&Evidence, bool)], false_absent: f64) -> Self {
         let rows: Vec<(&[f64], bool)> = examples.iter().map(|(e, y)| (e.features.as_slice(), *y)).collect();
-        let (bias, weights) = fit_logistic(&rows, EVIDENCE_FEATURES);
-        let mut model = Self { weights, bias, threshold: 1.0 };
-        let mut present: Vec<f64> = examples.iter().filter(|(_, y)| !y).map(|(e, _)| model.probability(e)).collect();
-        present.sort_by(|a, b| b.total_cmp(a));
-        let k = (false_absent * present.len() as f64).floor() as usize;
-        // Strictly above the (k+1)-th highest present probability: at most k are called absent.
-        model.threshold = present.get(k).map_or(0.5, |p| p + 1e-12).min(1.0);
+        let (bias, weights) = fit_logistic(&rows, LOGISTIC_FEATURES);
+        let mut model = Self { weights, bias, threshold: 1.0, place_mismatch_above: None };
+        let present: Vec<&Evidence> = examples.iter().filter(|(_, y)| !y).map(|(e, _)| *e).collect();
+        let probabilities = present.iter().map(|e| model.probability(e)).collect();
+        model.threshold = above_share(probabilities, false_absent, present.len()).unwrap_or(0.5).min(1.0);
+        model.fit_place(&present, false_absent);
         model
     }
 
+    /// Sets [`AbsentModel::place_mismatch_above`] alone so that a share `false_absent`
+    /// of the `present` examples (their asked-for group in view) is called absent by it.
+    pub fn fit_place(&mut self, present: &[&Evidence], false_absent: f64) {
+        let named: Vec<f64> = present.iter().filter(|e| e.features[12] > 0.5).map(|e| e.features[13]).collect();
+        self.place_mismatch_above = Some(above_share(named, false_absent, present.len()).unwrap_or(0.0));
+    }
+
     fn check(&self) -> std::result::Result<(), String> {
-        if self.weights.len() != EVIDENCE_FEATURES {
-            return Err(format!("absent.weights must have {EVIDENCE_FEATURES} weights, one per evidence feature"));
+        if self.weights.len() != LOGISTIC_FEATURES {
+            return Err(format!(
+                "absent.weights must have {LOGISTIC_FEATURES} weights, one per evidence feature it weighs"
+            ));
         }
         if !(self.weights.iter().all(|w| w.is_finite()) && self.bias.is_finite() && self.threshold.is_finite()) {
             return Err("absent.weights, bias and threshold must be finite".into());
         }
+        if self.place_mismatch_above.is_some_and(|t| !t.is_finite()) {
+            return Err("absent.place_mismatch_above must be finite".into());
+        }
         Ok(())
     }
+}
+
+/// The value just above the `(k+1)`-th highest of `values`, `k` being a share `share` of
+/// `of` examples: at most `k` of them lie above it (`None` when there are `k` or fewer).
+fn above_share(mut values: Vec<f64>, share: f64, of: usize) -> Option<f64> {
+    let k = (share * of as f64).floor() as usize;
+    values.sort_by(|a, b| b.total_cmp(a));
+    values.get(k).map(|v| v + 1e-12)
 }
 
 fn fitted() -> bool {
@@ -263,6 +292,34 @@ mod tests {
             .collect();
         let outcomes: Vec<bool> = examples.iter().map(|e| e.1).collect();
         assert!(expected_calibration_error(&probs, &outcomes, 10) < 0.1);
+    }
+
+    #[test]
+    fn the_place_threshold_calls_its_share_of_present_scenes_absent() {
+        let named = |mismatch: f64| {
+            let mut features = [0.0; crate::evidence::EVIDENCE_FEATURES];
+            features[12] = 1.0;
+            features[13] = mismatch;
+            Evidence { features }
+        };
+        // 200 present scenes, half naming a place, one of those badly spelt.
+        let mut present: Vec<Evidence> = (0..100).map(|i| named(f64::from(i) * 0.001)).collect();
+        present.push(named(0.6));
+        present.extend((0..99).map(|_| Evidence { features: [0.0; crate::evidence::EVIDENCE_FEATURES] }));
+        let mut model = AbsentModel {
+            weights: vec![0.0; LOGISTIC_FEATURES],
+            bias: -30.0,
+            threshold: 0.5,
+            place_mismatch_above: None,
+        };
+        model.fit_place(&present.iter().collect::<Vec<_>>(), 0.005);
+        let called = present.iter().filter(|e| model.absent(e)).count();
+        assert_eq!(called, 1, "0.5 % of 200: {model:?}");
+        assert!(model.absent(&named(0.9)) && !model.absent(&named(0.05)));
+        // A file fitted before the place reads as the probability alone.
+        let old: AbsentModel =
+            serde_json::from_str(r#"{"weights": [0,0,0,0,0,0,0,0,0,0,0,0], "bias": -30, "threshold": 0.5}"#).unwrap();
+        assert!(old.check().is_ok() && old.place_mismatch_above.is_none() && !old.absent(&named(1.0)));
     }
 
     #[test]

@@ -5,6 +5,12 @@
 //! [`crate::confidence`] is a logistic model on these, because a best score alone cannot
 //! tell "the right group under an odd phrasing" from "a group of the wrong kind at the
 //! wrong place" (our addition to the paper's section "Hypothesis Ranking").
+//!
+//! A place the instruction names that no landmark in view is called ("the queue at the
+//! taco stand" with no taco stand) is read from the phrase after a place word
+//! ([`named_place`]), embedded on its own (the whole instruction's embedding is too
+//! much about groups to tell which label it names) and spelt out against each label
+//! (typing slips move an embedding more than a spelling).
 
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_social::Topology;
@@ -13,7 +19,39 @@ use groupjoin_social::group::{centroid, nearest_fellows};
 use crate::features::LandmarkInput;
 
 /// Number of evidence features ([`Evidence::features`]).
-pub const EVIDENCE_FEATURES: usize = 12;
+pub const EVIDENCE_FEATURES: usize = 14;
+/// How many of them (the first) the logistic part of the "no group fits" model weighs.
+/// The named place's two have a threshold of their own
+/// ([`crate::confidence::AbsentModel`]): that an instruction names a place is no
+/// evidence of absence, though a logistic fit on scenes whose target was removed (most
+/// of them named by place) would learn that it is.
+pub const LOGISTIC_FEATURES: usize = 12;
+
+/// Words after which "the ..." names a place (longest first where one extends another).
+/// Not "watching the ...": that is as often an activity ("the show") as a landmark.
+const PLACE_WORDS: [&[&str]; 13] = [
+    &["in", "front", "of"],
+    &["next", "to"],
+    &["close", "to"],
+    &["at"],
+    &["by"],
+    &["near"],
+    &["beside"],
+    &["under"],
+    &["below"],
+    &["along"],
+    &["around"],
+    &["outside"],
+    &["opposite"],
+];
+/// Words that end a place phrase.
+const PHRASE_ENDS: [&str; 15] =
+    ["and", "so", "please", "then", "to", "with", "who", "that", "where", "while", "because", "too", "for", "in", "on"];
+/// First words of phrases that name a part of a group or a direction, not a place.
+const NOT_PLACES: [&str; 16] = [
+    "end", "back", "front", "left", "right", "middle", "side", "edge", "rear", "tail", "head", "far", "other", "robot",
+    "line", "queue",
+];
 /// Distances to landmarks are clipped here, metres.
 const LANDMARK_REACH: f64 = 10.0;
 
@@ -34,6 +72,42 @@ pub fn named_topology(instruction: &str) -> Option<Topology> {
         [only] => Some(*only),
         _ => None,
     }
+}
+
+/// The place `instruction` names, if any: the words after the last place word followed
+/// by "the" ("Join the queue at the coffee stall." -> "coffee stall"), up to the end of
+/// the clause, the last "of the ..." of it ("at the foot of the staircase" ->
+/// "staircase"); not a part of a group or a direction ("at the end of the line", "on
+/// the left").
+pub fn named_place(instruction: &str) -> Option<String> {
+    let lower = instruction.to_lowercase();
+    let clause = |c: char| matches!(c, '.' | ',' | ';' | ':' | '?' | '!');
+    let mut words: Vec<&str> = Vec::new();
+    let mut breaks: Vec<usize> = Vec::new();
+    for piece in lower.split_inclusive(clause) {
+        words.extend(piece.split(|c: char| !(c.is_alphanumeric() || c == '\'' || c == '-')).filter(|w| !w.is_empty()));
+        breaks.push(words.len());
+    }
+    let mut start = None;
+    for i in 0..words.len() {
+        for place in PLACE_WORDS {
+            let after = i + place.len();
+            if words.get(i..after) == Some(place) && words.get(after) == Some(&"the") {
+                start = Some(after + 1);
+            }
+        }
+    }
+    let start = start?;
+    let end = breaks.iter().copied().find(|&b| b > start).unwrap_or(words.len());
+    let mut phrase: Vec<&str> = words[start..end].iter().copied().take_while(|w| !PHRASE_ENDS.contains(w)).collect();
+    if phrase.first().is_none_or(|first| NOT_PLACES.contains(first)) {
+        return None;
+    }
+    // "the foot of the staircase": the place is the staircase.
+    if let Some(of) = phrase.windows(2).rposition(|w| w == ["of", "the"]) {
+        phrase.drain(..of + 2);
+    }
+    (!phrase.is_empty()).then(|| phrase.join(" "))
 }
 
 /// How much a group's shape, read from positions and facings alone, looks like a queue
@@ -71,14 +145,20 @@ pub struct Evidence {
     /// 7. 1 when the instruction names a topology by a word;
     /// 8. the topology head's probability of that topology (it reads the text too);
     /// 9. to 11. the candidate's [`shape_scores`] for the named topology, in the slot
-    ///    of that topology (the others 0).
+    ///    of that topology (the others 0);
+    /// 12. 1 when the instruction names a place ([`named_place`]); 13. then how little
+    ///     any label in view is that place: 1 minus the best match of a label, the
+    ///     larger of the cosine of their embeddings and how alike they are as written
+    ///     (one's words all in the other, or their normalised Levenshtein similarity;
+    ///     1 with no landmarks; 0 until [`Evidence::with_place`]).
     pub features: [f64; EVIDENCE_FEATURES],
 }
 
 impl Evidence {
     /// The evidence of a ranking: its `scores`, the best candidate's members (position
     /// and facing) and topology probabilities, the instruction, its sentence embedding
-    /// and the scene's landmarks.
+    /// and the scene's landmarks. Features 12 and 13 are left 0: see
+    /// [`Evidence::with_place`].
     pub fn new(
         scores: &[f32],
         best_members: &[(Point2, Option<Vector2>)],
@@ -124,6 +204,48 @@ impl Evidence {
         }
         Self { features }
     }
+
+    /// With the place the instruction names ([`named_place`]; `None` when it names
+    /// none), against the scene's `landmarks` and their `labels` (in the same order).
+    pub fn with_place(mut self, place: Option<NamedPlace<'_>>, landmarks: &[LandmarkInput], labels: &[&str]) -> Self {
+        if let Some(place) = place {
+            let best = landmarks
+                .iter()
+                .zip(labels)
+                .map(|(l, label)| {
+                    let meaning = f64::from(groupjoin_text::cosine(place.embedding, &l.label_embedding));
+                    meaning.max(spelling(place.phrase, &label.to_lowercase()))
+                })
+                .fold(0.0, f64::max);
+            self.features[12] = 1.0;
+            self.features[13] = 1.0 - best.min(1.0);
+        }
+        self
+    }
+}
+
+/// How alike a place phrase and a label are as written: 1 when every word of the shorter
+/// is a word of the longer ("the big screen" is the "screen"), else their normalised
+/// Levenshtein similarity (a typing slip or two).
+fn spelling(phrase: &str, label: &str) -> f64 {
+    let words =
+        |s: &str| s.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).map(str::to_owned).collect();
+    let (a, b): (Vec<String>, Vec<String>) = (words(phrase), words(label));
+    let (short, long) = if a.len() <= b.len() { (&a, &b) } else { (&b, &a) };
+    if !short.is_empty() && short.iter().all(|w| long.contains(w)) {
+        return 1.0;
+    }
+    strsim::normalized_levenshtein(phrase, label)
+}
+
+/// A place an instruction names: its phrase ([`named_place`]) and the phrase's sentence
+/// embedding.
+#[derive(Debug, Clone, Copy)]
+pub struct NamedPlace<'a> {
+    /// The phrase, lower-case.
+    pub phrase: &'a str,
+    /// Its sentence embedding (from `groupjoin-text`).
+    pub embedding: &'a [f32],
 }
 
 #[cfg(test)]
@@ -149,6 +271,40 @@ mod tests {
             assert_eq!(best, t.index(), "{t}: {s:?}");
             assert!(s[t.index()] > 0.9, "{t}: {s:?}");
         }
+    }
+
+    #[test]
+    fn the_place_is_the_phrase_after_a_place_word() {
+        let place = |s: &str| named_place(s);
+        assert_eq!(place("Join the queue at the coffee stall.").as_deref(), Some("coffee stall"));
+        assert_eq!(place("Can you join the group next to the coffee machine?").as_deref(), Some("coffee machine"));
+        assert_eq!(place("Join the audience in front of the stage, please.").as_deref(), Some("stage"));
+        assert_eq!(place("Join the five watching the show."), None, "an activity as often as a place");
+        assert_eq!(place("Go join the chat near the podter wsll.").as_deref(), Some("podter wsll"));
+        assert_eq!(place("Wait by the door so that I can get in.").as_deref(), Some("door"));
+        assert_eq!(place("Join the people at the foot of the staircase.").as_deref(), Some("staircase"));
+        assert_eq!(place("Stand at the end of the ten-person line."), None, "a part of a group");
+        assert_eq!(place("Join the group on the left."), None);
+        assert_eq!(place("Chat with the two of them."), None);
+        assert_eq!(place("I'd like a coffee."), None);
+    }
+
+    #[test]
+    fn a_place_no_label_names_shows_in_the_evidence() {
+        let landmarks = [LandmarkInput { label_embedding: vec![1.0, 0.0], outline: vec![Point2::origin()] }];
+        let labels = ["Taco stand"];
+        let plain = Evidence::new(&[0.5], &[], &[0.3; 3], "Join the queue.", &[1.0, 0.0], &landmarks);
+        let with = |phrase: &str, embedding: &[f32], landmarks: &[LandmarkInput], labels: &[&str]| {
+            plain.clone().with_place(Some(NamedPlace { phrase, embedding }), landmarks, labels).features
+        };
+        assert_eq!(plain.clone().with_place(None, &landmarks, &labels).features[12..], [0.0, 0.0]);
+        assert_eq!(with("coffee stall", &[1.0, 0.0], &landmarks, &labels)[12..], [1.0, 0.0], "the label means it");
+        let elsewhere = with("fountain", &[0.0, 1.0], &landmarks, &labels);
+        assert!(elsewhere[12] == 1.0 && elsewhere[13] >= 0.7, "no label is: {elsewhere:?}");
+        assert_eq!(with("big taco stand", &[0.0, 1.0], &landmarks, &labels)[13], 0.0, "the label's words");
+        let slipped = with("tsco stsnd", &[0.0, 1.0], &landmarks, &labels);
+        assert!((slipped[13] - 0.2).abs() < 1e-9, "two letters off: {slipped:?}");
+        assert_eq!(with("coffee stall", &[0.0, 1.0], &[], &[])[12..], [1.0, 1.0], "no landmarks");
     }
 
     #[test]
