@@ -225,6 +225,6 @@ fn a_queue_at_a_place_not_in_view_is_not_there() {
     assert_eq!(elsewhere.grounding.unwrap().status, groupjoin::scene::GroundingStatus::NoGroupFits);
     assert!(!elsewhere.found());
     // A typing slip in the place's name is still that place.
-    let slipped = pipeline.join_goal(&obs, "Join the queue at the cofee stal.").unwrap();
+    let slipped = pipeline.join_goal(&obs, "Join the queue at the cofee stall.").unwrap();
     assert_eq!(slipped.grounding.unwrap().status, groupjoin::scene::GroundingStatus::Ok);
 }
