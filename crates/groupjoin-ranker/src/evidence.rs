@@ -47,11 +47,17 @@ const PLACE_WORDS: [&[&str]; 13] = [
 /// Words that end a place phrase.
 const PHRASE_ENDS: [&str; 15] =
     ["and", "so", "please", "then", "to", "with", "who", "that", "where", "while", "because", "too", "for", "in", "on"];
-/// First words of phrases that name a part of a group or a direction, not a place.
-const NOT_PLACES: [&str; 16] = [
+/// First words of phrases that name a part of a group, a direction or people, not a
+/// place ("next to the people wearing orange"); a phrase starting with a number names
+/// people too ("beside the two of them").
+const NOT_PLACES: [&str; 33] = [
     "end", "back", "front", "left", "right", "middle", "side", "edge", "rear", "tail", "head", "far", "other", "robot",
-    "line", "queue",
+    "line", "queue", "people", "person", "persons", "group", "groups", "ones", "one", "others", "folks", "crowd",
+    "audience", "pair", "couple", "men", "women", "guys", "rest",
 ];
+/// Number words, as a phrase's first word (digits are numbers too).
+const NUMBER_WORDS: [&str; 12] =
+    ["two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve", "both"];
 /// Distances to landmarks are clipped here, metres.
 const LANDMARK_REACH: f64 = 10.0;
 
@@ -100,7 +106,9 @@ pub fn named_place(instruction: &str) -> Option<String> {
     let start = start?;
     let end = breaks.iter().copied().find(|&b| b > start).unwrap_or(words.len());
     let mut phrase: Vec<&str> = words[start..end].iter().copied().take_while(|w| !PHRASE_ENDS.contains(w)).collect();
-    if phrase.first().is_none_or(|first| NOT_PLACES.contains(first)) {
+    let names_people =
+        |w: &str| NOT_PLACES.contains(&w) || NUMBER_WORDS.contains(&w) || w.starts_with(|c: char| c.is_ascii_digit());
+    if phrase.first().is_none_or(|first| names_people(first)) {
         return None;
     }
     // "the foot of the staircase": the place is the staircase.
@@ -285,6 +293,8 @@ mod tests {
         assert_eq!(place("Join the people at the foot of the staircase.").as_deref(), Some("staircase"));
         assert_eq!(place("Stand at the end of the ten-person line."), None, "a part of a group");
         assert_eq!(place("Join the group on the left."), None);
+        assert_eq!(place("Stand next to the people wearing orange."), None, "people, not a place");
+        assert_eq!(place("Wait beside the 3 of them."), None);
         assert_eq!(place("Chat with the two of them."), None);
         assert_eq!(place("I'd like a coffee."), None);
     }
