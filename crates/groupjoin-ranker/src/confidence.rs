@@ -9,7 +9,8 @@
 //! [`Evidence`] (the scores, whether the best candidate stands at the landmark the
 //! instruction names, whether its shape is the topology the instruction names), fitted
 //! on validation scenes with and without their target, its threshold set for a chosen
-//! share of false alarms. Files written before it decide by a threshold on the best raw
+//! share of false alarms; and, beside it, a threshold on how little any label in view is
+//! the place the instruction names ([`AbsentModel::place_mismatch_above`]). Files written before it decide by a threshold on the best raw
 //! score alone ([`Confidence::no_fit_below`]).
 //!
 //! Both are our addition to the paper's section "Hypothesis Ranking"; `groupjoin train
