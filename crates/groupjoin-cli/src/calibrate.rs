@@ -5,9 +5,9 @@
 //! instruction names a place not in view), and writes `calibration.json`.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use anyhow::Context;
-use std::process::ExitCode;
 
 use groupjoin::eval::grounding::same_set;
 use groupjoin::ranker::Ranker;
@@ -195,63 +195,152 @@ fn report(name: &str, c: &Confidence, set: &[Ranked]) -> String {
     )
 }
 
+/// Where [`ranked_sets`] puts each set.
+const VALIDATION: usize = 0;
+const VALIDATION_ABSENT: usize = 1;
+const TEST: usize = 3;
+const TEST_ABSENT: usize = 5;
+const TEST_NO_PLACE: usize = 6;
+const SHIFTED: usize = 7;
+const SHIFTED_ABSENT: usize = 8;
+
+/// The `q` quantile of sorted `values` (the last for `q` near 1, -inf for none).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let k = ((q * sorted.len() as f64).floor() as usize).min(sorted.len().saturating_sub(1));
+    sorted.get(k).copied().unwrap_or(f64::NEG_INFINITY)
+}
+
+/// Every set the command fits on and reports, ranked as the pipeline does, in the order
+/// of the constants above: validation (as generated, target removed, target and landmark
+/// removed), test (the same and the robot facing away) and, with `--broad`, the shifted
+/// split's three.
+fn ranked_sets(
+    args: &CalibrationArgs,
+    ranker: &Ranker,
+    encoder: &TextEncoder,
+) -> anyhow::Result<Vec<(&'static str, Vec<Ranked>)>> {
+    let params = args.generator.grounding();
+    let val = grounding_scenes_with(&params, args.seed, args.count, "ground_val_")?;
+    let test = grounding_scenes_with(&params, args.test_seed, args.test_count, "ground_test_")?;
+    let mut behind = test.clone();
+    crate::grounding::turn_robots(&mut behind, std::f64::consts::PI);
+    let mut plan = vec![
+        ("validation (fitted on)", &val, Absence::None),
+        ("validation, target removed", &val, Absence::Target),
+        ("validation, target and its landmark removed", &val, Absence::TargetAndLandmark),
+        ("test", &test, Absence::None),
+        ("test, robot facing away", &behind, Absence::None),
+        ("test, target removed", &test, Absence::Target),
+        ("test, target and its landmark removed", &test, Absence::TargetAndLandmark),
+    ];
+    let shifted = if args.generator.broad {
+        let shifted = SimParams::broad_grounding(Split::Shifted);
+        grounding_scenes_with(&shifted, args.test_seed, args.test_count, "ground_shifted_")?
+    } else {
+        Vec::new()
+    };
+    if args.generator.broad {
+        plan.push(("shifted split", &shifted, Absence::None));
+        plan.push(("shifted split, target removed", &shifted, Absence::Target));
+        plan.push(("shifted split, target and its landmark removed", &shifted, Absence::TargetAndLandmark));
+    }
+    plan.into_iter().map(|(name, sims, absence)| Ok((name, rank_all(ranker, encoder, sims, absence)?))).collect()
+}
+
+/// The validation scenes' evidence, labelled absent or not: with their target, and
+/// without it. Those without its landmark too are only reported: the place threshold
+/// catches them (fitted on them as well, the logistic part caught fewer of the others,
+/// 41 % of the test scenes without their target against 55 %).
+fn labelled<'a>(sets: &'a [(&str, Vec<Ranked>)]) -> Vec<(&'a Evidence, bool)> {
+    let (present, absent) = (&sets[VALIDATION].1, &sets[VALIDATION_ABSENT].1);
+    present.iter().map(|r| (&r.evidence, false)).chain(absent.iter().map(|r| (&r.evidence, true))).collect()
+}
+
+/// The calibration fitted on the validation sets: the probability, the best score's
+/// threshold and the evidence model; with `--place-only`, the ranker's own with only the
+/// place's threshold fitted.
+fn fit(
+    args: &CalibrationArgs,
+    ranker: &Ranker,
+    sets: &[(&str, Vec<Ranked>)],
+    bests: &[f64],
+) -> anyhow::Result<Confidence> {
+    if args.place_only {
+        let mut c = ranker.confidence().clone();
+        let kept = c.absent.as_mut().context("--place-only: the ranker's calibration has no evidence model to keep")?;
+        let present: Vec<&Evidence> = sets[VALIDATION].1.iter().map(|r| &r.evidence).collect();
+        kept.fit_place(&present, args.false_no_fit);
+        return Ok(c);
+    }
+    let mut c = Confidence::default();
+    let examples: Vec<([f64; 3], bool)> = sets[VALIDATION].1.iter().map(|r| (c.features(&r.scores), r.exact)).collect();
+    c.fit(&examples);
+    c.no_fit_below = quantile(bests, args.false_no_fit);
+    c.absent = Some(AbsentModel::fit(&labelled(sets), args.false_no_fit));
+    Ok(c)
+}
+
+/// The share of `set` that `c` calls "no group fits", in percent.
+fn share(c: &Confidence, set: &[Ranked]) -> f64 {
+    100.0 * set.iter().filter(|r| !c.fits_evidence(&r.scores, &r.evidence)).count() as f64 / set.len().max(1) as f64
+}
+
+/// The thresholds' trade-off: for shares of the validation scenes, what the evidence
+/// model refitted at that share and the best score's threshold call the test sets.
+fn print_trade_off(c: &Confidence, sets: &[(&str, Vec<Ranked>)], bests: &[f64]) {
+    println!(
+        "\nThe thresholds' trade-off (validation scenes called no_group_fits -> test scenes called so; by the evidence model, and by the best score alone):\n"
+    );
+    let shifted = sets.len() > SHIFTED_ABSENT;
+    let mut header =
+        "| validation quantile | evidence: test | target removed | target and landmark removed |".to_owned();
+    if shifted {
+        header.push_str(" shifted | shifted, target removed |");
+    }
+    println!("{header} score threshold | score: test | score: target removed |");
+    println!("{}", "|---".repeat(header.matches('|').count() + 2) + "|");
+    let labelled = labelled(sets);
+    let evidence_sets: &[usize] = if shifted {
+        &[TEST, TEST_ABSENT, TEST_NO_PLACE, SHIFTED, SHIFTED_ABSENT]
+    } else {
+        &[TEST, TEST_ABSENT, TEST_NO_PLACE]
+    };
+    for q in [0.0025, 0.005, 0.01, 0.02, 0.05] {
+        let by_score = Confidence { no_fit_below: quantile(bests, q), absent: None, ..c.clone() };
+        let by_evidence = Confidence { absent: Some(AbsentModel::fit(&labelled, q)), ..c.clone() };
+        let cells: String =
+            evidence_sets.iter().map(|&i| format!(" {:.1} % |", share(&by_evidence, &sets[i].1))).collect();
+        println!(
+            "| {:.2} % |{cells} {:+.3} | {:.1} % | {:.1} % |",
+            100.0 * q,
+            by_score.no_fit_below,
+            share(&by_score, &sets[TEST].1),
+            share(&by_score, &sets[TEST_ABSENT].1)
+        );
+    }
+}
+
+/// Every ranked scene's evidence, one JSON line each.
+fn write_dump(file: &std::path::Path, sets: &[(&str, Vec<Ranked>)]) -> anyhow::Result<()> {
+    let mut lines = String::new();
+    for (name, set) in sets {
+        for r in set {
+            let row = serde_json::json!({"set": name, "cue": format!("{:?}", r.cue), "exact": r.exact, "features": r.evidence.features, "instruction": r.instruction, "best": r.best, "topology": r.topology, "picked": r.picked});
+            lines.push_str(&format!("{row}\n"));
+        }
+    }
+    Ok(std::fs::write(file, lines)?)
+}
+
 pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     let dir = weights_or(args.ranker.as_deref(), "ranker");
     let ranker = Ranker::from_dir(&dir)?;
     let encoder = TextEncoder::from_dir(weights_or(args.text.as_deref(), "text-encoder"))?;
     anyhow::ensure!(!args.generator.shifted, "calibration is never fitted on the shifted split: drop --shifted");
-    let params = args.generator.grounding();
-    let val = grounding_scenes_with(&params, args.seed, args.count, "ground_val_")?;
-    let fit_set = rank_all(&ranker, &encoder, &val, Absence::None)?;
-    let fit_absent = rank_all(&ranker, &encoder, &val, Absence::Target)?;
-    let fit_no_place = rank_all(&ranker, &encoder, &val, Absence::TargetAndLandmark)?;
-    let mut c = Confidence::default();
-    let examples: Vec<([f64; 3], bool)> = fit_set.iter().map(|r| (c.features(&r.scores), r.exact)).collect();
-    c.fit(&examples);
-    let mut bests: Vec<f64> = fit_set.iter().map(best).collect();
+    let sets = ranked_sets(args, &ranker, &encoder)?;
+    let mut bests: Vec<f64> = sets[VALIDATION].1.iter().map(best).collect();
     bests.sort_by(f64::total_cmp);
-    let k = ((args.false_no_fit * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
-    c.no_fit_below = bests.get(k).copied().unwrap_or(f64::NEG_INFINITY);
-
-    let test = grounding_scenes_with(&params, args.test_seed, args.test_count, "ground_test_")?;
-    let mut behind = test.clone();
-    crate::grounding::turn_robots(&mut behind, std::f64::consts::PI);
-    let mut sets = vec![
-        ("validation (fitted on)", fit_set),
-        ("validation, target removed", fit_absent),
-        ("validation, target and its landmark removed", fit_no_place),
-        ("test", rank_all(&ranker, &encoder, &test, Absence::None)?),
-        ("test, robot facing away", rank_all(&ranker, &encoder, &behind, Absence::None)?),
-        ("test, target removed", rank_all(&ranker, &encoder, &test, Absence::Target)?),
-        ("test, target and its landmark removed", rank_all(&ranker, &encoder, &test, Absence::TargetAndLandmark)?),
-    ];
-    if args.generator.broad {
-        let shifted = SimParams::broad_grounding(Split::Shifted);
-        let shifted = grounding_scenes_with(&shifted, args.test_seed, args.test_count, "ground_shifted_")?;
-        for (name, absence) in [
-            ("shifted split", Absence::None),
-            ("shifted split, target removed", Absence::Target),
-            ("shifted split, target and its landmark removed", Absence::TargetAndLandmark),
-        ] {
-            sets.push((name, rank_all(&ranker, &encoder, &shifted, absence)?));
-        }
-    }
-    // The evidence model is fitted on the validation scenes with and without their
-    // target; those without its landmark too are only reported: the place threshold
-    // catches them (fitted on them as well, the logistic part caught fewer of the
-    // others, 41 % of the test scenes without their target against 55 %).
-    let labelled: Vec<(&Evidence, bool)> =
-        sets[0].1.iter().map(|r| (&r.evidence, false)).chain(sets[1].1.iter().map(|r| (&r.evidence, true))).collect();
-    if args.place_only {
-        c = ranker.confidence().clone();
-        let mut kept =
-            c.absent.clone().context("--place-only: the ranker's calibration has no evidence model to keep")?;
-        let present: Vec<&Evidence> = sets[0].1.iter().map(|r| &r.evidence).collect();
-        kept.fit_place(&present, args.false_no_fit);
-        c.absent = Some(kept);
-    } else {
-        c.absent = Some(AbsentModel::fit(&labelled, args.false_no_fit));
-    }
+    let c = fit(args, &ranker, &sets, &bests)?;
     println!(
         "Calibration ({}, seed {} x {}; test seed {} x {}): {c:?}\n",
         args.generator.describe(),
@@ -267,45 +356,9 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
     for (name, set) in &sets {
         println!("{}", report(name, &c, set));
     }
-    println!(
-        "\nThe thresholds' trade-off (validation scenes called no_group_fits -> test scenes called so; by the evidence model, and by the best score alone):\n"
-    );
-    let shifted = sets.len() > 7;
-    let mut header =
-        "| validation quantile | evidence: test | target removed | target and landmark removed |".to_owned();
-    if shifted {
-        header.push_str(" shifted | shifted, target removed |");
-    }
-    println!("{header} score threshold | score: test | score: target removed |");
-    println!("{}", "|---".repeat(header.matches('|').count() + 2) + "|");
-    for q in [0.0025, 0.005, 0.01, 0.02, 0.05] {
-        let k = ((q * bests.len() as f64).floor() as usize).min(bests.len().saturating_sub(1));
-        let by_score = Confidence { no_fit_below: bests[k], absent: None, ..c.clone() };
-        let by_evidence = Confidence { absent: Some(AbsentModel::fit(&labelled, q)), ..c.clone() };
-        let share = |t: &Confidence, set: &[Ranked]| {
-            100.0 * set.iter().filter(|r| !t.fits_evidence(&r.scores, &r.evidence)).count() as f64
-                / set.len().max(1) as f64
-        };
-        let evidence_sets: &[usize] = if shifted { &[3, 5, 6, 7, 8] } else { &[3, 5, 6] };
-        let cells: String =
-            evidence_sets.iter().map(|&i| format!(" {:.1} % |", share(&by_evidence, &sets[i].1))).collect();
-        println!(
-            "| {:.2} % |{cells} {:+.3} | {:.1} % | {:.1} % |",
-            100.0 * q,
-            by_score.no_fit_below,
-            share(&by_score, &sets[3].1),
-            share(&by_score, &sets[5].1)
-        );
-    }
+    print_trade_off(&c, &sets, &bests);
     if let Some(file) = &args.dump {
-        let mut lines = String::new();
-        for (name, set) in &sets {
-            for r in set {
-                let row = serde_json::json!({"set": name, "cue": format!("{:?}", r.cue), "exact": r.exact, "features": r.evidence.features, "instruction": r.instruction, "best": r.best, "topology": r.topology, "picked": r.picked});
-                lines.push_str(&format!("{row}\n"));
-            }
-        }
-        std::fs::write(file, lines)?;
+        write_dump(file, &sets)?;
     }
     let out = args.out.clone().unwrap_or(dir);
     c.save(&out)?;
