@@ -230,7 +230,7 @@ impl Pipeline {
         let evidence =
             Evidence::new(&ranking.scores, &best, &ranking.topology_probs, text, &instruction.embedding, &landmarks)
                 .with_place(
-                    place.as_ref().map(|(phrase, embedding)| NamedPlace { phrase, embedding }),
+                    place.as_ref().map(NamedPlace::from),
                     &landmarks,
                     &observation.landmarks.iter().map(|l| l.label.as_str()).collect::<Vec<_>>(),
                 );

@@ -359,7 +359,7 @@ impl Prepared {
             &self.landmarks,
         )
         .with_place(
-            place.map(|(phrase, embedding)| groupjoin_ranker::evidence::NamedPlace { phrase, embedding }),
+            place.map(groupjoin_ranker::evidence::NamedPlace::from),
             &self.landmarks,
             &self.labels.iter().map(String::as_str).collect::<Vec<_>>(),
         )

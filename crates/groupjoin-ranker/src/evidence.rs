@@ -256,6 +256,13 @@ pub struct NamedPlace<'a> {
     pub embedding: &'a [f32],
 }
 
+impl<'a> From<&'a (String, Vec<f32>)> for NamedPlace<'a> {
+    /// A phrase and its embedding, as a caller keeps them.
+    fn from((phrase, embedding): &'a (String, Vec<f32>)) -> Self {
+        Self { phrase, embedding }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
