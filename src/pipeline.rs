@@ -249,14 +249,15 @@ impl Pipeline {
             let gate = self.models();
             // Only the best candidate has a topology (the ranker's head speaks for it).
             let topology = (i == ranking.best).then_some(ranking.topology);
-            // A queue whose line order cannot be read (no facings) is not judged.
-            let (group, judged) = match line_ordered(&people, &candidates[i], topology) {
-                Some(group) => (group, topology),
-                None => (candidates[i].clone(), None),
+            // A queue whose line order cannot be read (no facings) is not judged; one read
+            // as a whole chain of people each behind the next is trusted as a caller's.
+            let (group, judged, chained) = match line_ordered(&people, &candidates[i], topology) {
+                Some((group, chained)) => (group, topology, chained),
+                None => (candidates[i].clone(), None, false),
             };
             let opts = JoinOptions { topology: judged, ..*opts };
             let mut goal =
-                self.goal_for(observation, &people, &group, &instruction.embedding, &opts, false, timing, gate)?;
+                self.goal_for(observation, &people, &group, &instruction.embedding, &opts, chained, timing, gate)?;
             goal.topology = topology;
             if i == ranking.best {
                 goal.topology_probs = Some(ranking.topology_probs);
@@ -416,7 +417,8 @@ impl Pipeline {
         let judge = opts.topology.and_then(|t| runtime_judge(t, &input));
         if let Some(judge) = &judge {
             // Rules rebuilt from what is seen do not waive the decoder's cut-off (see
-            // `restricted_to_rules`); the order and topology a caller gives do.
+            // `restricted_to_rules`); the order and topology a caller gives do, and so does
+            // a queue's order read as one whole chain (`line_ordered`).
             map = map.restricted_to_rules(judge, given);
         }
         // Every pose is checked against the obstacle shapes and people themselves, not
@@ -448,18 +450,26 @@ impl Pipeline {
 }
 
 /// A grounded queue's members in line order, head first, from their positions and
-/// facings ([`groupjoin_social::group::line_order`]; candidates come in id order), or
-/// `None` when their facings do not tell; any other group as it is.
+/// facings (candidates come in id order): who stands behind whom when that makes one
+/// line through them all ([`groupjoin_partition::chain_order`], which reads a line that
+/// doubles back), else by their mean facing ([`groupjoin_social::group::line_order`]);
+/// `None` when neither tells. Any other group as it is. The flag says the order is the
+/// whole chain's: each member faces the back of the one ahead, which is as good as a
+/// caller's word, so the rules may outrank the decoder's cut-off
+/// ([`groupjoin_goal::EnergyMap::restricted_to_rules`]).
 fn line_ordered(
     people: &[Person],
     group: &[PersonId],
     topology: Option<groupjoin_scene::Topology>,
-) -> Option<Vec<PersonId>> {
+) -> Option<(Vec<PersonId>, bool)> {
     if topology != Some(groupjoin_scene::Topology::Queue) {
-        return Some(group.to_vec());
+        return Some((group.to_vec(), false));
     }
     let members: Vec<Person> = group.iter().filter_map(|id| people.iter().find(|p| p.id == *id)).copied().collect();
-    groupjoin_social::group::line_order(&members).map(|m| m.iter().map(|p| p.id).collect())
+    if let Some(order) = groupjoin_partition::chain_order(&members, &Default::default()) {
+        return Some((order, true));
+    }
+    groupjoin_social::group::line_order(&members).map(|m| (m.iter().map(|p| p.id).collect(), false))
 }
 
 /// The rules of a group as the pipeline sees it: the members in the order given (a

@@ -6,6 +6,7 @@
 use groupjoin::geometry::math::Point2;
 use groupjoin::prelude::*;
 use groupjoin::social::{Group, JoinContext, Judge};
+use std::f64::consts::PI;
 
 fn square(cx: f64, cy: f64, half: f64) -> Vec<Point2> {
     vec![
@@ -227,4 +228,25 @@ fn a_queue_at_a_place_not_in_view_is_not_there() {
     // A typing slip in the place's name is still that place.
     let slipped = pipeline.join_goal(&obs, "Join the queue at the cofee stall.").unwrap();
     assert_eq!(slipped.grounding.unwrap().status, groupjoin::scene::GroundingStatus::Ok);
+}
+
+#[test]
+fn a_queue_that_doubles_back_is_joined_at_its_tail() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    // Six people from a ticket booth at (5, 0) back along -x, then the line turns round a
+    // stanchion and comes back along +x one metre to the side: five more, facing +x's
+    // opposite, each the back of the one ahead. A pair chats off to the side.
+    let mut people: Vec<Person> =
+        (0..6).map(|i| Person::new(i, Point2::new(4.0 - 0.7 * f64::from(i), 0.0), Some(0.0))).collect();
+    people.push(Person::new(6, Point2::new(-0.1, -0.75), Some(1.2)));
+    people.extend((0..4).map(|i| Person::new(7 + i, Point2::new(0.7 + 0.7 * f64::from(i), -1.1), Some(PI))));
+    people.push(Person::new(20, Point2::new(1.5, 4.0), Some(0.0)));
+    people.push(Person::new(21, Point2::new(2.3, 4.0), Some(PI)));
+    let obs =
+        Observation::top_down(Pose2::new(-2.0, -4.0, 0.8), people).with_landmark("ticket booth", square(5.0, 0.0, 0.4));
+    let goal = pipeline.join_goal(&obs, "Join the queue at the ticket booth.").unwrap();
+    assert_eq!(goal.group, (0..11).collect::<Vec<_>>(), "{:?}", &goal.hypotheses[..3]);
+    // The joining pose is behind the last person of the line (2.8, -1.1), by the rules.
+    let best = goal.modes[0];
+    assert!(best.pose.x > 3.2 && best.check == PoseCheck::Valid, "{:?}", goal.modes);
 }

@@ -144,6 +144,47 @@ pub fn without_one_stray(candidate: &[PersonId], people: &[Person], params: &Att
         .collect()
 }
 
+/// `members`, a conversation, with everyone who stands face to face with a member: a
+/// non-member joins when a member stands within `reach` metres and the two face each
+/// other, each within `cone` radians of the direction to the other. Repeated through the
+/// people who joined, so a long table's far end is reached through those beside it, up
+/// to `max_size` members. A ranker that learnt conversations as compact rings picks one
+/// end of a long table, and the people it leaves out look straight at its members.
+/// People of unknown facing never join. Ids sorted; each pass over a new member scans
+/// everyone once, so the cost is `people x members`.
+pub fn face_to_face_closure(
+    people: &[Person],
+    members: &[PersonId],
+    reach: f64,
+    cone: f64,
+    max_size: usize,
+) -> Vec<PersonId> {
+    let mut ids = members.to_vec();
+    ids.sort_unstable();
+    let mut inside: Vec<bool> = people.iter().map(|p| ids.binary_search(&p.id).is_ok()).collect();
+    let faces = |a: &Person, b: &Person| {
+        a.yaw.zip(heading_of(&(b.position - a.position))).is_some_and(|(yaw, to)| angle_between(yaw, to) <= cone)
+    };
+    let mut frontier: Vec<usize> = (0..people.len()).filter(|&k| inside[k]).collect();
+    let mut size = frontier.len();
+    while let Some(m) = frontier.pop() {
+        for k in 0..people.len() {
+            if size >= max_size {
+                break;
+            }
+            let (a, b) = (&people[m], &people[k]);
+            if !inside[k] && (a.position - b.position).norm() <= reach && faces(a, b) && faces(b, a) {
+                inside[k] = true;
+                size += 1;
+                frontier.push(k);
+            }
+        }
+    }
+    let mut out: Vec<PersonId> = people.iter().zip(&inside).filter(|(_, i)| **i).map(|(p, _)| p.id).collect();
+    out.sort_unstable();
+    out
+}
+
 /// How far apart facing rays must point for [`facing_strays`] to place where they meet:
 /// the smaller eigenvalue of the summed ray projectors, per ray (for two rays `t` apart,
 /// `(1 - cos t) / 2`: 0.15 is 46 degrees; a row facing a stage a few metres off stays
@@ -233,6 +274,30 @@ mod tests {
 
     fn at(id: u32, x: f64, y: f64, yaw: Option<f64>) -> Person {
         Person::new(id, Point2::new(x, y), yaw)
+    }
+
+    #[test]
+    fn a_long_table_is_reached_end_to_end_face_to_face() {
+        // Four a side of a table along x, 1.2 m across, 0.7 m apart, facing across; a
+        // bystander beside the far end faces the table from its head, and someone
+        // across from the near end looks away.
+        let mut people: Vec<Person> = (0..4)
+            .flat_map(|k| {
+                let x = 0.7 * f64::from(k);
+                [at(k, x, 0.6, Some(-PI / 2.0)), at(k + 4, x, -0.6, Some(PI / 2.0))]
+            })
+            .collect();
+        people.push(at(8, 3.3, 0.0, Some(PI)));
+        people.push(at(9, -0.9, 0.0, Some(PI)));
+        people.push(at(10, 1.0, 2.0, None));
+        let all = vec![0, 1, 2, 3, 4, 5, 6, 7];
+        assert_eq!(face_to_face_closure(&people, &[0, 4], 1.6, 0.8, 16), all);
+        // Order does not matter, and the size cap holds.
+        people.reverse();
+        assert_eq!(face_to_face_closure(&people, &[4, 0], 1.6, 0.8, 16), all);
+        assert_eq!(face_to_face_closure(&people, &[0, 4], 1.6, 0.8, 3).len(), 3);
+        // Too far across for the reach: the pair stays a pair.
+        assert_eq!(face_to_face_closure(&people, &[0, 4], 1.1, 0.8, 16), vec![0, 4]);
     }
 
     #[test]

@@ -70,6 +70,80 @@ pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId
     out
 }
 
+/// `members`, a queue, continued past its tail (ids sorted): while the person standing in
+/// line behind the last member (the link [`queue_chains`] follows) is not a member and
+/// stands at most `max_stretch` times the longest gap inside the group behind them, they
+/// join. A ranker that picked a chain's head-anchored part, cut where a snaking line
+/// doubles back, gets the whole line; a stranger who happens to face the tail from
+/// farther off than the line's own spacing does not join. `members` comes back as it is
+/// unless exactly one member has a follower outside the group and that member stands in
+/// line behind another member (the group's own tail): a group nobody queues behind, or
+/// one with two loose ends, is not a queue this can read.
+pub fn continue_queue(
+    people: &[Person],
+    members: &[PersonId],
+    params: &ChainParams,
+    max_stretch: f64,
+) -> Vec<PersonId> {
+    let mut out = members.to_vec();
+    out.sort_unstable();
+    let people = &crate::by_id(people);
+    let ahead = next_in_line(people, params);
+    let follower = followers(&ahead);
+    let member = |k: usize| out.binary_search(&people[k].id).is_ok();
+    let tails: Vec<usize> =
+        (0..people.len()).filter(|&k| member(k) && follower[k].is_some_and(|f| !member(f))).collect();
+    let [tail] = tails[..] else { return out };
+    if !ahead[tail].is_some_and(member) {
+        return out;
+    }
+    let gap = |a: usize, b: usize| (people[a].position - people[b].position).norm();
+    // The longest gap along the members' own line, from the tail to the head.
+    let (mut longest, mut at) = (0.0f64, tail);
+    for _ in 0..people.len() {
+        match ahead[at] {
+            Some(next) if member(next) => {
+                longest = longest.max(gap(at, next));
+                at = next;
+            }
+            _ => break,
+        }
+    }
+    let (mut added, mut last) = (Vec::new(), tail);
+    while let Some(f) = follower[last] {
+        if member(f) || added.contains(&people[f].id) || gap(f, last) > max_stretch * longest {
+            break;
+        }
+        added.push(people[f].id);
+        last = f;
+    }
+    out.extend(added);
+    out.sort_unstable();
+    out
+}
+
+/// A queue's `members` in line order, head first, read from who stands behind whom (the
+/// links [`queue_chains`] follows, among the members alone): `None` unless those links
+/// make one line through everyone. Unlike ordering by the mean facing, this reads a
+/// line that doubles back, whose rows face opposite ways and cancel out.
+pub fn chain_order(members: &[Person], params: &ChainParams) -> Option<Vec<PersonId>> {
+    let people = &crate::by_id(members);
+    let ahead = next_in_line(people, params);
+    let follower = followers(&ahead);
+    let heads: Vec<usize> = (0..people.len()).filter(|&k| ahead[k].is_none()).collect();
+    let [head] = heads[..] else { return None };
+    let mut order = vec![people[head].id];
+    let mut at = head;
+    while let Some(f) = follower[at] {
+        if order.len() == people.len() {
+            return None;
+        }
+        order.push(people[f].id);
+        at = f;
+    }
+    (order.len() == people.len()).then_some(order)
+}
+
 /// For each person, the one they stand behind: in their facing cone, within the gaps,
 /// not facing them, nearest first; a person ahead of several keeps the nearest.
 fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
@@ -121,12 +195,7 @@ fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
 /// Links each person who has a follower but nobody ahead to the person standing where
 /// the line, from the follower through them, goes on. True when any link was added.
 fn continue_lines(people: &[Person], params: &ChainParams, linked: &mut [Option<usize>]) -> bool {
-    let mut follower: Vec<Option<usize>> = vec![None; people.len()];
-    for (i, a) in linked.iter().enumerate() {
-        if let Some(j) = a {
-            follower[*j] = Some(i);
-        }
-    }
+    let mut follower = followers(linked);
     let mut added = false;
     for i in 0..people.len() {
         let Some(f) = follower[i] else { continue };
@@ -160,6 +229,18 @@ fn continue_lines(people: &[Person], params: &ChainParams, linked: &mut [Option<
         }
     }
     added
+}
+
+/// Who stands behind each person, by the links `ahead` (each person has at most one
+/// follower: [`next_in_line`] keeps the nearest).
+fn followers(ahead: &[Option<usize>]) -> Vec<Option<usize>> {
+    let mut follower = vec![None; ahead.len()];
+    for (i, a) in ahead.iter().enumerate() {
+        if let Some(j) = a {
+            follower[*j] = Some(i);
+        }
+    }
+    follower
 }
 
 /// Whether following `linked` from `from` reaches `to` (a link to `to`'s own chain
@@ -224,6 +305,35 @@ mod tests {
         people[2] = Person::new(2, Point2::new(-1.7, -1.0), None);
         let chains = queue_chains(&people, &ChainParams::default());
         assert!(chains.iter().all(|c| !c.contains(&2)), "{chains:?}");
+    }
+
+    #[test]
+    fn a_snaking_queue_cut_where_it_turns_is_continued_to_its_tail() {
+        // Head 0 facing +x; the line runs back along -x, turns round a stanchion and comes
+        // back along +x one metre to the side, everyone facing the one ahead.
+        let mut people = vec![at(0, 0.0, 0.0, 0.0), at(1, -0.8, 0.0, 0.0), at(2, -1.6, 0.0, 0.0)];
+        people.push(at(3, -2.0, -0.8, 1.1));
+        people.push(at(4, -1.2, -1.0, PI));
+        people.push(at(5, -0.4, -1.0, PI));
+        // A bystander beside the head, facing away: never added.
+        people.push(at(6, 0.8, -1.0, -FRAC_PI_2));
+        let p = ChainParams::default();
+        assert!(queue_chains(&people, &p).contains(&vec![0, 1, 2, 3, 4, 5]), "{:?}", queue_chains(&people, &p));
+        assert_eq!(continue_queue(&people, &[2, 1, 0], &p, 1.5), vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(continue_queue(&people, &[0, 1, 2, 3, 4, 5], &p, 1.5), vec![0, 1, 2, 3, 4, 5]);
+        // Not a queue's head-anchored part: the head alone has nobody ahead of it.
+        assert_eq!(continue_queue(&people, &[0], &p, 1.5), vec![0]);
+        // Two loose ends (the head's part and someone in the middle): left alone.
+        assert_eq!(continue_queue(&people, &[0, 1, 4], &p, 1.5), vec![0, 1, 4]);
+        // Someone facing the tail from much farther than the line's spacing: not added.
+        assert_eq!(continue_queue(&people, &[0, 1, 2], &p, 1.0), vec![0, 1, 2]);
+        // The order people come in does not matter.
+        people.reverse();
+        assert_eq!(continue_queue(&people, &[0, 1, 2], &p, 1.5), vec![0, 1, 2, 3, 4, 5]);
+        // Its rows face opposite ways, yet the links give its line order.
+        let line: Vec<Person> = people.iter().filter(|q| q.id != 6).copied().collect();
+        assert_eq!(chain_order(&line, &p), Some(vec![0, 1, 2, 3, 4, 5]));
+        assert_eq!(chain_order(&people, &p), None, "the bystander is in no line");
     }
 
     #[test]

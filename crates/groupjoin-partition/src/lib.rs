@@ -51,8 +51,8 @@ pub mod linkage;
 mod params;
 pub mod spectral;
 
-pub use attending::{AttendingParams, attending_core, facing_core};
-pub use chains::{ChainParams, queue_chains};
+pub use attending::{AttendingParams, attending_core, face_to_face_closure, facing_core};
+pub use chains::{ChainParams, chain_order, continue_queue, queue_chains};
 pub use error::{PartitionError, Result};
 pub use linkage::{
     pipeline_candidates, single_linkage, spectral_and_linkage, with_attending, with_chains, with_single_linkage,

@@ -60,12 +60,12 @@ pub mod viewpoint;
 use std::path::Path;
 
 use candle_core::{DType, Tensor};
-use groupjoin_geometry::PersonId;
+use groupjoin_geometry::{Person, PersonId};
 use groupjoin_social::Topology;
 use groupjoin_text::TextEncoding;
 
 pub use features::{LandmarkInput, SceneFeatures, SceneInput, TextFeatures};
-pub use model::{Config, GeoEncoder};
+pub use model::{Config, FaceToFace, GeoEncoder};
 pub use viewpoint::{is_egocentric, ranking_viewpoint};
 
 /// Everything that can go wrong loading, running or training the ranker.
@@ -390,7 +390,9 @@ pub fn rank_features_with_prior(
 /// model config's `count_penalty` and `topology_word_prior`), `extra` (one value per
 /// candidate, such as the [`appearance`] cue's prior) added to the scores, and a crowd
 /// beyond [`local::LOCAL_CONTEXT`] people ranked candidate by candidate in local scenes.
-/// `scene` is what `features` were built from; the candidates are given as ids and as
+/// Without a stated count, the pick is then completed as the config asks (a queue
+/// continued past its tail, a conversation taken face to face) when that group is a
+/// candidate. `scene` is what `features` were built from; the candidates are given as ids and as
 /// token indices.
 ///
 /// # Errors
@@ -416,7 +418,45 @@ pub fn rank_instruction_with(
     }
     let mut ranking = rank_scene_with(model, scene, features, (hypotheses, members), text, prior.as_deref())?;
     ranking.topology = topology_with_word(&ranking.topology_probs, instruction, cfg.topology_word_prior);
+    if count::stated_count(instruction).is_none() {
+        ranking.best = completed(cfg, scene.people, hypotheses, ranking.best, ranking.topology);
+    }
     Ok(ranking)
+}
+
+/// The candidate that is `hypotheses[best]` completed as the config asks for a group of
+/// `topology` ([`Config::queue_continuation`], [`Config::face_to_face`]), or `best`.
+fn completed(cfg: &Config, people: &[Person], hypotheses: &[Vec<PersonId>], best: usize, topology: Topology) -> usize {
+    let group = &hypotheses[best];
+    let whole = match (topology, cfg.queue_continuation, cfg.face_to_face) {
+        (Topology::Queue, Some(stretch), _) => {
+            groupjoin_partition::continue_queue(people, group, &Default::default(), stretch)
+        }
+        (Topology::Conversation, _, Some(f)) => {
+            let most = hypotheses.iter().map(Vec::len).max().unwrap_or(0);
+            groupjoin_partition::face_to_face_closure(people, group, f.reach, f.cone, most)
+        }
+        _ => return best,
+    };
+    candidate_or(hypotheses, &whole, best)
+}
+
+/// The candidate holding exactly `group` (ids sorted), or `best` when `group` is the
+/// size of `hypotheses[best]` (nobody added) or no candidate.
+fn candidate_or(hypotheses: &[Vec<PersonId>], group: &[PersonId], best: usize) -> usize {
+    if group.len() == hypotheses[best].len() {
+        return best;
+    }
+    hypotheses
+        .iter()
+        .position(|h| {
+            h.len() == group.len() && {
+                let mut h = h.clone();
+                h.sort_unstable();
+                h == group
+            }
+        })
+        .unwrap_or(best)
 }
 
 /// Ranks as the pipeline does, with `prior[i]` (if any) added to hypothesis `i`'s score

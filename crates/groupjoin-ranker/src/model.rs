@@ -129,6 +129,31 @@ pub struct Config {
     /// at non-members close by.
     #[serde(default)]
     pub gaze_features: bool,
+    /// A best candidate read as a queue is continued past its tail to the people standing
+    /// in line behind it, each at most this many times the longest gap inside the line
+    /// ([`groupjoin_partition::continue_queue`]), when the instruction states no count.
+    /// `None` (the default, and files without the field) leaves the pick alone. The
+    /// candidates hold every head-anchored part of a line, and a ranker trained on
+    /// straight and L-shaped lines picks a part where a snaking line doubles back. Not
+    /// learned: chosen on the selection seed, like `count_penalty`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub queue_continuation: Option<f64>,
+    /// A best candidate read as a conversation takes in everyone who stands face to
+    /// face with its members ([`groupjoin_partition::face_to_face_closure`]) when the
+    /// instruction states no count and that group is a candidate too. `None` (the
+    /// default, and files without the field) leaves the pick alone. Not learned: chosen
+    /// on the selection seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub face_to_face: Option<FaceToFace>,
+}
+
+/// When two people stand face to face ([`Config::face_to_face`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FaceToFace {
+    /// Farthest apart, metres.
+    pub reach: f64,
+    /// Largest angle, radians, between each one's facing and the direction to the other.
+    pub cone: f64,
 }
 
 fn default_dim() -> usize {
@@ -173,6 +198,8 @@ impl Default for Config {
             count_penalty: default_count_penalty(),
             topology_word_prior: default_topology_word_prior(),
             gaze_features: false,
+            queue_continuation: None,
+            face_to_face: None,
         }
     }
 }
