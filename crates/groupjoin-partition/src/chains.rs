@@ -72,8 +72,8 @@ pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId
 
 /// `members`, a queue, continued past its tail (ids sorted): while the person standing in
 /// line behind the last member (the link [`queue_chains`] follows) is not a member and
-/// stands at most `max_stretch` times the longest gap inside the group behind them, they
-/// join. A ranker that picked a chain's head-anchored part, cut where a snaking line
+/// stands at most `max_stretch` times the longest gap of the line so far behind them,
+/// they join (so where the ranker cut the line does not decide where it ends). A ranker that picked a chain's head-anchored part, cut where a snaking line
 /// doubles back, gets the whole line; a stranger who happens to face the tail from
 /// farther off than the line's own spacing does not join. `members` comes back as it is
 /// unless exactly one member has a follower outside the group and that member stands in
@@ -98,7 +98,8 @@ pub fn continue_queue(
         return out;
     }
     let gap = |a: usize, b: usize| (people[a].position - people[b].position).norm();
-    // The longest gap along the members' own line, from the tail to the head.
+    // The longest gap along the members' own line, from the tail to the head; it grows
+    // with the line.
     let (mut longest, mut at) = (0.0f64, tail);
     for _ in 0..people.len() {
         match ahead[at] {
@@ -114,6 +115,7 @@ pub fn continue_queue(
         if member(f) || added.contains(&people[f].id) || gap(f, last) > max_stretch * longest {
             break;
         }
+        longest = longest.max(gap(f, last));
         added.push(people[f].id);
         last = f;
     }

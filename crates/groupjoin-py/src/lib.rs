@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use groupjoin::dwa::{DwaConfig, Mode, RobotState};
 use groupjoin::geometry::math::Point2;
-use groupjoin::geometry::{Obstacle, Person, Pose2};
-use groupjoin::scene::{LoadedScene, parse_scene};
+use groupjoin::geometry::{BBox, DepthImage, Obstacle, Person, PersonId, Pose2};
+use groupjoin::scene::{CameraSpec, LoadedScene, parse_scene};
 use groupjoin::{GoalSwitch, JoinError, JoinGoal, JoinOptions, JoinSession, Observation, Pipeline, SessionConfig};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -51,6 +51,15 @@ fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
 }
 
+/// The caller's `ids` for `n` rows of `what`, checked, or 0..n.
+fn ids_for(ids: Option<Vec<u32>>, n: usize, what: &str) -> PyResult<Vec<u32>> {
+    match ids {
+        Some(ids) if ids.len() != n => Err(value_error("ids", format!("has {} entries for {n} {what}", ids.len()))),
+        Some(ids) => Ok(ids),
+        None => Ok((0..n as u32).collect()),
+    }
+}
+
 /// People from an `(N, 3)` array of x, y, yaw (NaN = unknown facing) or an `(N, 2)` one.
 fn people_from(array: &PyReadonlyArray2<'_, f64>, ids: Option<Vec<u32>>) -> PyResult<Vec<Person>> {
     let a = array.as_array();
@@ -58,13 +67,7 @@ fn people_from(array: &PyReadonlyArray2<'_, f64>, ids: Option<Vec<u32>>) -> PyRe
     if cols != 2 && cols != 3 {
         return Err(value_error("people", format!("has shape ({n}, {cols}); expected (N, 3) of x, y, yaw or (N, 2)")));
     }
-    let ids = match ids {
-        Some(ids) if ids.len() != n => {
-            return Err(value_error("ids", format!("has {} entries for {n} people", ids.len())));
-        }
-        Some(ids) => ids,
-        None => (0..n as u32).collect(),
-    };
+    let ids = ids_for(ids, n, "people")?;
     Ok((0..n)
         .map(|i| {
             let yaw = (cols == 3).then(|| a[[i, 2]]).filter(|y| !y.is_nan());
@@ -105,8 +108,17 @@ fn observation_from(
     robot_radius: f64,
 ) -> PyResult<Observation> {
     let people = people_from(people, ids)?;
-    let mut observation =
+    let observation =
         Observation::top_down(Pose2::new(robot.0, robot.1, robot.2), people).with_robot_radius(robot_radius);
+    with_surroundings(observation, obstacles, landmarks)
+}
+
+/// `observation` with the Python arguments' obstacles and landmarks.
+fn with_surroundings(
+    mut observation: Observation,
+    obstacles: Option<Vec<Bound<'_, PyAny>>>,
+    landmarks: Option<Vec<(String, Vec<Vec<f64>>)>>,
+) -> PyResult<Observation> {
     let obstacles = obstacles.unwrap_or_default();
     observation.obstacles = obstacles.iter().enumerate().map(|(i, o)| obstacle_from(i, o)).collect::<PyResult<_>>()?;
     for (i, (label, outline)) in landmarks.unwrap_or_default().into_iter().enumerate() {
@@ -114,6 +126,84 @@ fn observation_from(
         observation = observation.with_landmark(label, vertices);
     }
     Ok(observation)
+}
+
+/// The camera of `join_rgbd`: a dict in the scene file's layout (`fx`, `fy`, `cx`, `cy`,
+/// `mount`), `width` and `height` taken from the depth image when left out.
+fn camera_from(
+    py: Python<'_>,
+    camera: &Bound<'_, PyDict>,
+    (width, height): (usize, usize),
+) -> PyResult<groupjoin::geometry::Camera> {
+    let spec = camera.copy()?;
+    for (key, size) in [("width", width), ("height", height)] {
+        if !spec.contains(key)? {
+            spec.set_item(key, size)?;
+        }
+    }
+    let text: String = py.import("json")?.call_method1("dumps", (spec,))?.extract()?;
+    let spec: CameraSpec = serde_json::from_str(&text).map_err(|e| value_error("camera", e))?;
+    if (spec.width as usize, spec.height as usize) != (width, height) {
+        let found = format!("{} x {}", spec.width, spec.height);
+        return Err(value_error("camera", format!("is {found} pixels; the depth image is {width} x {height}")));
+    }
+    spec.to_camera().map_err(|e| value_error("camera", e))
+}
+
+/// Boxes from an `(N, 4)` array of u0, v0, u1, v1 pixels or an `(N, 5)` one with the
+/// facing (world frame, NaN = unknown).
+fn boxes_from(
+    array: &PyReadonlyArray2<'_, f64>,
+    ids: Option<Vec<u32>>,
+) -> PyResult<Vec<(PersonId, BBox, Option<f64>)>> {
+    let a = array.as_array();
+    let (n, cols) = a.dim();
+    if cols != 4 && cols != 5 {
+        let expected = "expected (N, 4) of u0, v0, u1, v1 or (N, 5) with the facing";
+        return Err(value_error("boxes", format!("has shape ({n}, {cols}); {expected}")));
+    }
+    let ids = ids_for(ids, n, "boxes")?;
+    Ok((0..n)
+        .map(|i| {
+            let bbox = BBox::from_array([a[[i, 0]], a[[i, 1]], a[[i, 2]], a[[i, 3]]]);
+            (ids[i], bbox, (cols == 5).then(|| a[[i, 4]]).filter(|y| !y.is_nan()))
+        })
+        .collect())
+}
+
+/// An RGB-D observation from `join_rgbd`'s arguments.
+struct Frame<'a, 'py> {
+    depth: PyReadonlyArray2<'py, u16>,
+    depth_scale: f64,
+    camera: &'a Bound<'py, PyDict>,
+    rgb: Option<PyReadonlyArray3<'py, u8>>,
+}
+
+impl Frame<'_, '_> {
+    fn observation(
+        &self,
+        py: Python<'_>,
+        robot: Pose2,
+        boxes: Vec<(PersonId, BBox, Option<f64>)>,
+    ) -> PyResult<Observation> {
+        let d = self.depth.as_array();
+        let (height, width) = d.dim();
+        let camera = camera_from(py, self.camera, (width, height))?;
+        let depth = DepthImage::try_new(width as u32, height as u32, d.iter().copied().collect(), self.depth_scale)
+            .map_err(|e| value_error("depth", e))?;
+        let mut observation = Observation::rgbd(robot, camera, depth, boxes);
+        if let Some(rgb) = &self.rgb {
+            let c = rgb.as_array();
+            if c.dim() != (height, width, 3) {
+                let (h, w, k) = c.dim();
+                return Err(value_error("rgb", format!("has shape ({h}, {w}, {k}); expected ({height}, {width}, 3)")));
+            }
+            let pixels = c.as_standard_layout();
+            let flat = pixels.as_slice().expect("standard layout");
+            observation = observation.with_rgb(flat.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect());
+        }
+        Ok(observation)
+    }
 }
 
 /// The paper's online rule around the local planner, over time-stamped frames.
@@ -283,6 +373,42 @@ impl PyPipeline {
         robot_radius: f64,
     ) -> PyResult<PyJoinGoal> {
         let observation = observation_from(&people, ids, robot, obstacles, landmarks, robot_radius)?;
+        let opts = JoinOptions { modes: 5, samples, seed, ..JoinOptions::default() };
+        let inner = Arc::clone(&self.inner);
+        let goal = py.detach(|| inner.join_goal_with(&observation, instruction, &opts)).map_err(to_py)?;
+        Ok(PyJoinGoal { goal, scene: String::new(), observation, instruction: instruction.to_owned() })
+    }
+
+    /// As `join_goal`, with the people seen by an RGB-D camera: `depth` a uint16 numpy
+    /// array (H, W), metres = value x `depth_scale`, 0 = no reading; `boxes` an (N, 4)
+    /// array of u0, v0, u1, v1 pixels, or (N, 5) with each facing (world frame, NaN =
+    /// unknown); `camera` a dict as a scene file writes it (`fx`, `fy`, `cx`, `cy`,
+    /// `mount` with `x`, `y`, `z`, `roll`, `pitch`, `yaw`; `width` and `height` default to
+    /// the depth image's); `rgb` the colour image, uint8 (H, W, 3), for instructions that
+    /// name people by their clothing.
+    #[pyo3(signature = (depth, boxes, instruction, camera, robot=(0.0, 0.0, 0.0), rgb=None, depth_scale=0.001, ids=None, obstacles=None, landmarks=None, samples=0, seed=0, robot_radius=0.3))]
+    #[expect(clippy::too_many_arguments, reason = "the Python signature, keyword arguments with defaults")]
+    fn join_rgbd<'py>(
+        &self,
+        py: Python<'py>,
+        depth: PyReadonlyArray2<'py, u16>,
+        boxes: PyReadonlyArray2<'py, f64>,
+        instruction: &str,
+        camera: &Bound<'py, PyDict>,
+        robot: (f64, f64, f64),
+        rgb: Option<PyReadonlyArray3<'py, u8>>,
+        depth_scale: f64,
+        ids: Option<Vec<u32>>,
+        obstacles: Option<Vec<Bound<'py, PyAny>>>,
+        landmarks: Option<Vec<(String, Vec<Vec<f64>>)>>,
+        samples: usize,
+        seed: u64,
+        robot_radius: f64,
+    ) -> PyResult<PyJoinGoal> {
+        let frame = Frame { depth, depth_scale, camera, rgb };
+        let robot = Pose2::new(robot.0, robot.1, robot.2);
+        let observation = frame.observation(py, robot, boxes_from(&boxes, ids)?)?.with_robot_radius(robot_radius);
+        let observation = with_surroundings(observation, obstacles, landmarks)?;
         let opts = JoinOptions { modes: 5, samples, seed, ..JoinOptions::default() };
         let inner = Arc::clone(&self.inner);
         let goal = py.detach(|| inner.join_goal_with(&observation, instruction, &opts)).map_err(to_py)?;

@@ -193,3 +193,55 @@ def test_a_session_drives_to_the_queue(pipeline):
     assert session.switch_count == len(session.switches) >= 1
     with pytest.raises(ValueError, match="instruction"):
         groupjoin.Session(pipeline, " ")
+
+
+CAMERA = {"fx": 525.0, "fy": 525.0, "cx": 319.5, "cy": 239.5,
+          "mount": {"x": 0.0, "y": 0.0, "z": 1.2, "roll": 0.0, "pitch": 0.0, "yaw": 0.0}}
+
+
+def rgbd_frame(people):
+    """A 640 x 480 depth image and person boxes of a level camera 1.2 m up, for people at
+    (x, y) ahead of the robot at the origin facing +x: each box 0.5 m wide and 1.7 m tall,
+    filled with its person's depth (millimetres), nothing read elsewhere."""
+    depth = np.zeros((480, 640), dtype=np.uint16)
+    boxes = []
+    for x, y, yaw in people:
+        u = CAMERA["cx"] - CAMERA["fx"] * y / x
+        half = CAMERA["fx"] * 0.25 / x
+        v0, v1 = CAMERA["cy"] - CAMERA["fy"] * 0.5 / x, CAMERA["cy"] + CAMERA["fy"] * 1.2 / x
+        depth[int(v0):int(v1), int(u - half):int(u + half)] = int(x * 1000)
+        boxes.append([u - half, v0, u + half, v1, yaw])
+    return depth, np.array(boxes)
+
+
+def test_people_seen_by_an_rgbd_camera_are_placed_and_joined(pipeline):
+    # A queue of four across the view, 4 m ahead, facing -y towards a stall at y = -2.
+    people = [(4.0, -1.2 + 0.8 * i, -np.pi / 2) for i in range(4)]
+    depth, boxes = rgbd_frame(people)
+    stall = [(3.6, -2.4), (4.4, -2.4), (4.4, -1.8), (3.6, -1.8)]
+    goal = pipeline.join_rgbd(depth, boxes, "Join the queue at the coffee stall.", CAMERA,
+                              landmarks=[("coffee stall", stall)])
+    top = pipeline.join_goal(np.array(people), "Join the queue at the coffee stall.",
+                             landmarks=[("coffee stall", stall)])
+    assert goal.group == top.group == [0, 1, 2, 3] and goal.topology == "queue"
+    # Behind the tail (4, 1.2), by the rules, as from the people's own positions.
+    x, y, _, _ = goal.poses[0]
+    assert y > 1.5 and abs(x - 4.0) < 0.8 and goal.checks[0] == "valid"
+    assert abs(y - top.poses[0][1]) < 0.5
+    # A colour image of the frame's size is read; one of another size is refused.
+    rgb = np.full((480, 640, 3), 128, dtype=np.uint8)
+    assert pipeline.join_rgbd(depth, boxes, "Join the queue.", CAMERA, rgb=rgb).group == [0, 1, 2, 3]
+    with pytest.raises(ValueError, match="rgb"):
+        pipeline.join_rgbd(depth, boxes, "Join the queue.", CAMERA, rgb=rgb[:100])
+
+
+@pytest.mark.parametrize("change, field", [
+    (lambda d, b, c: (d, b[:, :3], c), "boxes"),
+    (lambda d, b, c: (d, b, {k: v for k, v in c.items() if k != "fx"}), "camera"),
+    (lambda d, b, c: (d, b, {**c, "width": 320}), "camera"),
+    (lambda d, b, c: (d, b + 1000.0, c), "people"),
+])
+def test_bad_rgbd_input_raises_value_error_naming_the_field(pipeline, change, field):
+    depth, boxes, camera = change(*rgbd_frame([(4.0, 0.0, np.pi), (4.0, 0.8, np.pi)]), CAMERA)
+    with pytest.raises(ValueError, match=field):
+        pipeline.join_rgbd(depth, boxes, "Join the pair.", camera)

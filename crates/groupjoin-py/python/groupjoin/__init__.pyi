@@ -78,6 +78,27 @@ class Pipeline:
     ) -> JoinGoal:
         """Ground the group `instruction` names among `people` ((N, 3) x, y, yaw with NaN
         for an unknown facing, or (N, 2)) and predict where to join it."""
+    def join_rgbd(
+        self,
+        depth: npt.ArrayLike,
+        boxes: npt.ArrayLike,
+        instruction: str,
+        camera: dict[str, Any],
+        robot: Tuple[float, float, float] = (0.0, 0.0, 0.0),
+        rgb: Optional[npt.ArrayLike] = None,
+        depth_scale: float = 0.001,
+        ids: Optional[Sequence[int]] = None,
+        obstacles: Optional[Sequence[Obstacle]] = None,
+        landmarks: Optional[Sequence[Tuple[str, Sequence[Vertex]]]] = None,
+        samples: int = 0,
+        seed: int = 0,
+        robot_radius: float = 0.3,
+    ) -> JoinGoal:
+        """As join_goal, with people seen by an RGB-D camera: `depth` uint16 (H, W)
+        (metres = value * depth_scale, 0 = no reading), `boxes` (N, 4) u0, v0, u1, v1
+        pixels or (N, 5) with the facing (world frame, NaN = unknown), `camera` as a scene
+        file writes it (fx, fy, cx, cy, mount; width and height default to the depth
+        image's), `rgb` uint8 (H, W, 3) for instructions naming clothing colours."""
 
 class Session:
     """The online rule (keep the goal while the group holds, adopt a new membership after
