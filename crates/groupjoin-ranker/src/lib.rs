@@ -392,8 +392,8 @@ pub fn rank_features_with_prior(
 /// beyond [`local::LOCAL_CONTEXT`] people ranked candidate by candidate in local scenes.
 /// Without a stated count, the pick is then completed as the config asks (a queue
 /// continued past its tail, a conversation taken face to face) when that group is a
-/// candidate. `scene` is what `features` were built from; the candidates are given as ids and as
-/// token indices.
+/// candidate. `scene` is what `features` were built from; the candidates are given as
+/// ids and as token indices.
 ///
 /// # Errors
 /// As [`Ranker::rank`], and [`RankerError::BadHypothesis`] for an `extra` of the wrong
