@@ -45,12 +45,9 @@ impl Default for ChainParams {
 pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId>> {
     let people = &crate::by_id(people);
     let ahead = next_in_line(people, params);
-    let mut has_follower = vec![false; people.len()];
-    for j in ahead.iter().flatten() {
-        has_follower[*j] = true;
-    }
+    let follower = followers(&ahead);
     let mut out: Vec<Vec<PersonId>> = Vec::new();
-    for tail in (0..people.len()).filter(|&i| !has_follower[i] && ahead[i].is_some()) {
+    for tail in (0..people.len()).filter(|&i| follower[i].is_none() && ahead[i].is_some()) {
         let mut chain = vec![tail];
         while let Some(j) = ahead[*chain.last().expect("non-empty")] {
             if chain.contains(&j) {
@@ -73,9 +70,10 @@ pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId
 /// `members`, a queue, continued past its tail (ids sorted): while the person standing in
 /// line behind the last member (the link [`queue_chains`] follows) is not a member and
 /// stands at most `max_stretch` times the longest gap of the line so far behind them,
-/// they join (so where the ranker cut the line does not decide where it ends). A ranker that picked a chain's head-anchored part, cut where a snaking line
-/// doubles back, gets the whole line; a stranger who happens to face the tail from
-/// farther off than the line's own spacing does not join. `members` comes back as it is
+/// they join (so where the ranker cut the line does not decide where it ends). A ranker
+/// that picked a chain's head-anchored part, cut where a snaking line doubles back, gets
+/// the whole line; a stranger who happens to face the tail from farther off than the
+/// line's own spacing does not join. `members` comes back as it is
 /// unless exactly one member has a follower outside the group and that member stands in
 /// line behind another member (the group's own tail): a group nobody queues behind, or
 /// one with two loose ends, is not a queue this can read.
