@@ -250,3 +250,25 @@ fn a_queue_that_doubles_back_is_joined_at_its_tail() {
     let best = goal.modes[0];
     assert!(best.pose.x > 3.2 && best.check == PoseCheck::Valid, "{:?}", goal.modes);
 }
+
+#[test]
+fn a_long_table_is_joined_as_one_conversation() {
+    let pipeline = Pipeline::from_dir(groupjoin::default_weights_dir()).unwrap();
+    // Five a side of a 3.6 x 0.8 m standing table along x, 0.35 m from its long edges,
+    // facing across; a pair chats a few metres off.
+    let mut people: Vec<Person> = (0..5)
+        .flat_map(|k| {
+            let x = -1.4 + 0.7 * f64::from(k);
+            [
+                Person::new(k, Point2::new(x, 0.75), Some(-PI / 2.0)),
+                Person::new(k + 5, Point2::new(x, -0.75), Some(PI / 2.0)),
+            ]
+        })
+        .collect();
+    people.push(Person::new(20, Point2::new(1.0, 5.0), Some(0.0)));
+    people.push(Person::new(21, Point2::new(1.8, 5.0), Some(PI)));
+    let table = vec![Point2::new(-1.8, -0.4), Point2::new(1.8, -0.4), Point2::new(1.8, 0.4), Point2::new(-1.8, 0.4)];
+    let obs = Observation::top_down(Pose2::new(-4.0, -3.0, 0.6), people).with_landmark("high table", table);
+    let goal = pipeline.join_goal(&obs, "Join the people chatting at the high table.").unwrap();
+    assert_eq!(goal.group, (0..10).collect::<Vec<_>>(), "{:?}", &goal.hypotheses[..3]);
+}

@@ -47,6 +47,7 @@
 pub mod attending;
 pub mod chains;
 mod error;
+pub mod fixtures;
 pub mod linkage;
 mod params;
 pub mod spectral;
@@ -54,6 +55,7 @@ pub mod spectral;
 pub use attending::{AttendingParams, attending_core, face_to_face_closure, facing_core};
 pub use chains::{ChainParams, chain_order, continue_queue, queue_chains};
 pub use error::{PartitionError, Result};
+pub use fixtures::{AtFixture, fixture_closure};
 pub use linkage::{
     pipeline_candidates, single_linkage, spectral_and_linkage, with_attending, with_chains, with_single_linkage,
 };

@@ -60,12 +60,13 @@ pub mod viewpoint;
 use std::path::Path;
 
 use candle_core::{DType, Tensor};
-use groupjoin_geometry::{Person, PersonId};
+use groupjoin_geometry::PersonId;
+use groupjoin_geometry::math::Point2;
 use groupjoin_social::Topology;
 use groupjoin_text::TextEncoding;
 
 pub use features::{LandmarkInput, SceneFeatures, SceneInput, TextFeatures};
-pub use model::{Config, FaceToFace, GeoEncoder};
+pub use model::{AtFixture, Config, FaceToFace, GeoEncoder};
 pub use viewpoint::{is_egocentric, ranking_viewpoint};
 
 /// Everything that can go wrong loading, running or training the ranker.
@@ -419,26 +420,46 @@ pub fn rank_instruction_with(
     let mut ranking = rank_scene_with(model, scene, features, (hypotheses, members), text, prior.as_deref())?;
     ranking.topology = topology_with_word(&ranking.topology_probs, instruction, cfg.topology_word_prior);
     if count::stated_count(instruction).is_none() {
-        ranking.best = completed(cfg, scene.people, hypotheses, ranking.best, ranking.topology);
+        ranking.best = completed(cfg, scene, hypotheses, ranking.best, ranking.topology);
     }
     Ok(ranking)
 }
 
 /// The candidate that is `hypotheses[best]` completed as the config asks for a group of
-/// `topology` ([`Config::queue_continuation`], [`Config::face_to_face`]), or `best`.
-fn completed(cfg: &Config, people: &[Person], hypotheses: &[Vec<PersonId>], best: usize, topology: Topology) -> usize {
-    let group = &hypotheses[best];
-    let whole = match (topology, cfg.queue_continuation, cfg.face_to_face) {
-        (Topology::Queue, Some(stretch), _) => {
-            groupjoin_partition::continue_queue(people, group, &Default::default(), stretch)
+/// `topology` ([`Config::queue_continuation`], [`Config::face_to_face`],
+/// [`Config::fixture_closure`]), or `best`.
+fn completed(
+    cfg: &Config,
+    scene: &SceneInput<'_>,
+    hypotheses: &[Vec<PersonId>],
+    best: usize,
+    topology: Topology,
+) -> usize {
+    let (people, group) = (scene.people, &hypotheses[best]);
+    let most = hypotheses.iter().map(Vec::len).max().unwrap_or(0);
+    let mut pick = best;
+    match topology {
+        Topology::Queue => {
+            if let Some(stretch) = cfg.queue_continuation {
+                let whole = groupjoin_partition::continue_queue(people, group, &Default::default(), stretch);
+                pick = candidate_or(hypotheses, &whole, pick);
+            }
         }
-        (Topology::Conversation, _, Some(f)) => {
-            let most = hypotheses.iter().map(Vec::len).max().unwrap_or(0);
-            groupjoin_partition::face_to_face_closure(people, group, f.reach, f.cone, most)
+        Topology::Conversation => {
+            if let Some(f) = cfg.face_to_face {
+                let whole = groupjoin_partition::face_to_face_closure(people, group, f.reach, f.cone, most);
+                pick = candidate_or(hypotheses, &whole, pick);
+            }
+            if let Some(at) = cfg.fixture_closure {
+                let outlines: Vec<&[Point2]> = scene.landmarks.iter().map(|l| l.outline.as_slice()).collect();
+                let whole =
+                    groupjoin_partition::fixture_closure(people, &hypotheses[pick], &outlines, &at.into(), most);
+                pick = candidate_or(hypotheses, &whole, pick);
+            }
         }
-        _ => return best,
-    };
-    candidate_or(hypotheses, &whole, best)
+        Topology::Audience => {}
+    }
+    pick
 }
 
 /// The candidate holding exactly `group` (ids sorted), or `best` when `group` is the
@@ -520,10 +541,43 @@ mod tests {
             (Config { count_penalty: -0.1, ..tiny.clone() }, "count_penalty"),
             (Config { topology_word_prior: 0.0, ..tiny.clone() }, "topology_word_prior"),
             (Config { topology_word_prior: f32::INFINITY, ..tiny.clone() }, "topology_word_prior"),
+            (Config { queue_continuation: Some(f64::NAN), ..tiny.clone() }, "queue_continuation"),
+            (
+                Config { fixture_closure: Some(AtFixture { reach: -1.0, cone: 0.8 }), ..tiny.clone() },
+                "fixture_closure.reach",
+            ),
+            (Config { face_to_face: Some(FaceToFace { reach: 1.0, cone: 4.0 }), ..tiny.clone() }, "face_to_face.cone"),
         ] {
             let err = GeoEncoder::new(&cfg, vb.clone()).unwrap_err().to_string();
             assert!(err.contains(field), "{err}");
         }
         assert!(GeoEncoder::new(&tiny, vb).is_ok());
+    }
+
+    #[test]
+    fn a_conversation_at_one_end_of_a_table_is_completed_to_the_whole_table() {
+        use groupjoin_geometry::{Person, Pose2};
+        // Three a side of a table along x, facing across; a candidate holds one end.
+        let people: Vec<Person> = (0..3)
+            .flat_map(|k| {
+                let x = 0.7 * f64::from(k);
+                [
+                    Person::new(k, Point2::new(x, 0.75), Some(-std::f64::consts::FRAC_PI_2)),
+                    Person::new(k + 3, Point2::new(x, -0.75), Some(std::f64::consts::FRAC_PI_2)),
+                ]
+            })
+            .collect();
+        let table =
+            vec![Point2::new(-0.4, -0.4), Point2::new(1.8, -0.4), Point2::new(1.8, 0.4), Point2::new(-0.4, 0.4)];
+        let landmarks = [LandmarkInput { label_embedding: vec![], outline: table }];
+        let scene = SceneInput { robot: Pose2::identity(), people: &people, landmarks: &landmarks };
+        let hypotheses = vec![vec![0, 1, 3, 4], vec![0, 1, 2, 3, 4, 5], vec![2, 5]];
+        let off = Config::default();
+        let on = Config { fixture_closure: Some(AtFixture { reach: 0.8, cone: 0.8 }), ..Config::default() };
+        assert_eq!(completed(&off, &scene, &hypotheses, 0, Topology::Conversation), 0);
+        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Conversation), 1);
+        // Not for a queue, and not when the whole table is no candidate.
+        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Queue), 0);
+        assert_eq!(completed(&on, &scene, &hypotheses[..1], 0, Topology::Conversation), 0);
     }
 }

@@ -145,6 +145,30 @@ pub struct Config {
     /// on the selection seed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub face_to_face: Option<FaceToFace>,
+    /// A best candidate read as a conversation takes in everyone else standing at a
+    /// landmark most of its members stand at, facing it
+    /// ([`groupjoin_partition::fixture_closure`]: the far end of a long table), when the
+    /// instruction states no count and that group is a candidate too. `None` (the
+    /// default, and files without the field) leaves the pick alone. Not learned: chosen
+    /// on the selection seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixture_closure: Option<AtFixture>,
+}
+
+/// When a person stands at a landmark ([`Config::fixture_closure`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AtFixture {
+    /// Farthest from the landmark's outline, metres.
+    pub reach: f64,
+    /// Largest angle, radians, between the person's facing and the direction to the
+    /// outline's nearest point.
+    pub cone: f64,
+}
+
+impl From<AtFixture> for groupjoin_partition::AtFixture {
+    fn from(a: AtFixture) -> Self {
+        Self { reach: a.reach, cone: a.cone }
+    }
 }
 
 /// When two people stand face to face ([`Config::face_to_face`]).
@@ -200,6 +224,7 @@ impl Default for Config {
             gaze_features: false,
             queue_continuation: None,
             face_to_face: None,
+            fixture_closure: None,
         }
     }
 }
@@ -553,6 +578,28 @@ pub struct GeoEncoder {
     topology_out: Linear,
 }
 
+/// Refuses completion parameters ([`Config::queue_continuation`],
+/// [`Config::face_to_face`], [`Config::fixture_closure`]) that would take in nobody or
+/// everyone: a reach or stretch not finite and positive, a cone outside `(0, pi]`.
+fn check_completions(cfg: &Config) -> Result<()> {
+    if let Some(s) = cfg.queue_continuation.filter(|s| !(s.is_finite() && *s > 0.0)) {
+        candle_core::bail!("config.queue_continuation ({s}) must be finite and positive");
+    }
+    let reaches = [
+        ("face_to_face", cfg.face_to_face.map(|f| (f.reach, f.cone))),
+        ("fixture_closure", cfg.fixture_closure.map(|f| (f.reach, f.cone))),
+    ];
+    for (field, (reach, cone)) in reaches.into_iter().filter_map(|(f, v)| v.map(|v| (f, v))) {
+        if !(reach.is_finite() && reach > 0.0) {
+            candle_core::bail!("config.{field}.reach ({reach}) must be finite and positive");
+        }
+        if !(cone > 0.0 && cone <= std::f64::consts::PI) {
+            candle_core::bail!("config.{field}.cone ({cone}) must be in (0, pi] radians");
+        }
+    }
+    Ok(())
+}
+
 impl GeoEncoder {
     /// Builds the model, its weights named under `vb`.
     pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
@@ -566,6 +613,7 @@ impl GeoEncoder {
         if !(cfg.topology_word_prior.is_finite() && cfg.topology_word_prior > 0.0) {
             candle_core::bail!("config.topology_word_prior ({}) must be finite and positive", cfg.topology_word_prior);
         }
+        check_completions(cfg)?;
         Ok(Self {
             person_in: linear(PERSON_FEATURES, d, vb.pp("people.input"))?,
             person_hidden: linear(d, d, vb.pp("people.hidden"))?,
