@@ -28,7 +28,7 @@ fn bench(c: &mut Criterion) {
         .collect();
     let obstacles = vec![Obstacle::circle(Point2::new(2.5, 0.5), 0.4).unwrap()];
     let text: Vec<f32> = (0..384).map(|i| ((i as f32) * 0.1).sin() / 20.0).collect();
-    let input = GoalInput { members: &members, others: &others, obstacles: &obstacles, robot_radius: 0.3, text: &text };
+    let input = GoalInput::new(&members, &others, &obstacles, 0.3, &text);
     let mut group = c.benchmark_group("goal");
     group.bench_function("predict 20 people (features + network)", |b| {
         b.iter(|| model.predict(std::hint::black_box(&input)).unwrap())

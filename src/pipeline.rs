@@ -405,6 +405,9 @@ impl Pipeline {
             obstacles: &observation.obstacles,
             robot_radius: observation.robot_radius,
             text,
+            // A queue judged by the rules comes in line order (the caller's, or
+            // `line_ordered`'s).
+            in_line: opts.topology == Some(groupjoin_scene::Topology::Queue),
         };
         let mut map = self.goal.predict(&input)?;
         if let Some(p) = self.preference.as_ref().filter(|_| Preference::applies(opts.topology)) {

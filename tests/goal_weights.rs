@@ -49,7 +49,7 @@ fn one_line_of_people_is_a_queue_or_an_audience_as_the_instruction_says() {
     let line: Vec<Person> = (0..5).map(|i| Person::new(i, Point2::new(-0.8 * i as f64, 0.0), Some(0.0))).collect();
     let map_for = |text: &str| {
         let emb = goal.text.embed(text).unwrap();
-        let input = GoalInput { members: &line, others: &[], obstacles: &[], robot_radius: 0.3, text: &emb };
+        let input = GoalInput::new(&line, &[], &[], 0.3, &emb);
         goal.model.predict(&input).unwrap()
     };
     let queue = map_for("Join the queue.");

@@ -102,7 +102,7 @@ mod tests {
     }
 
     fn check(obstacles: &[Obstacle], people: &[Person], pose: Point2) -> Option<ScoredPose> {
-        let input = GoalInput { members: people, others: &[], obstacles, robot_radius: 0.3, text: &[] };
+        let input = GoalInput::new(people, &[], obstacles, 0.3, &[]);
         let clearance = Clearance::of(&input);
         let map = map_low_at(pose);
         clearance.fix(&map, &ScoredPose::new(Pose2::new(pose.x, pose.y, 0.0), -1.0))
@@ -150,7 +150,7 @@ mod tests {
         let map = EnergyMap::new(frame, vec![0.5; n], vec![1.0; n], vec![0.0; n], vec![true; n], 0.05);
         assert!(map.modes(5).is_empty() && map.sample(3, &mut rand::rng()).is_empty());
         let person = [Person::new(0, Point2::new(0.0, 0.0), None)];
-        let input = GoalInput { members: &person, others: &[], obstacles: &[], robot_radius: 0.3, text: &[] };
+        let input = GoalInput::new(&person, &[], &[], 0.3, &[]);
         let moved = Clearance::of(&input).fix(&map, &ScoredPose::new(Pose2::new(0.3, 0.0, 0.0), 0.5));
         assert!(moved.is_none(), "{moved:?}");
     }

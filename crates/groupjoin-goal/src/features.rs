@@ -67,11 +67,30 @@ pub struct GoalInput<'a> {
     pub robot_radius: f64,
     /// The instruction's sentence embedding.
     pub text: &'a [f32],
+    /// Whether `members` are a queue in line order, head first. The local line
+    /// direction (channels 11 and 12) then runs from each member to the one ahead (the
+    /// head's to the one behind) instead of to the nearest fellow member: where a line
+    /// doubles back, the tail's nearest fellow stands in the next row, not ahead of it.
+    /// In a straight line the two agree at the tail, which is where a joiner goes.
+    pub in_line: bool,
 }
 
 impl<'a> GoalInput<'a> {
+    /// The input of `members` (not a queue in line order: see [`GoalInput::in_line`])
+    /// among `others` and `obstacles`, for a robot of `robot_radius` metres.
+    pub fn new(
+        members: &'a [Person],
+        others: &'a [Person],
+        obstacles: &'a [Obstacle],
+        robot_radius: f64,
+        text: &'a [f32],
+    ) -> Self {
+        Self { members, others, obstacles, robot_radius, text, in_line: false }
+    }
+
     /// The input of a group in its surroundings ([`groupjoin_social::JoinContext`]) and
-    /// an instruction embedding.
+    /// an instruction embedding; a queue's members are taken in line order, as
+    /// [`groupjoin_social::Group`] holds them.
     pub fn from_context(ctx: &'a groupjoin_social::JoinContext, text: &'a [f32]) -> Self {
         Self {
             members: &ctx.group.members,
@@ -79,6 +98,7 @@ impl<'a> GoalInput<'a> {
             obstacles: &ctx.obstacles,
             robot_radius: ctx.robot_radius,
             text,
+            in_line: ctx.group.topology == groupjoin_social::Topology::Queue,
         }
     }
 }
@@ -139,9 +159,10 @@ fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
     let known: Vec<(Point2, groupjoin_geometry::math::Vector2)> =
         input.members.iter().filter_map(|m| m.facing().map(|f| (m.position, f))).collect();
     let sigma2 = 2.0 * 0.25f64.powi(2);
-    // Each member's unit direction to their nearest fellow member, in the frame.
+    // Each member's unit direction to their nearest fellow member (in a line, to the
+    // one ahead), in the frame.
     let positions: Vec<Point2> = input.members.iter().map(|m| m.position).collect();
-    let fellow: Vec<(f64, f64)> = nearest_fellows(&positions)
+    let fellow: Vec<(f64, f64)> = line_neighbours(&positions, input.in_line)
         .into_iter()
         .map(|nearest| {
             nearest.and_then(|d| d.try_normalize(1e-9)).map_or((0.0, 0.0), |d| {
@@ -205,6 +226,15 @@ fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
     raster
 }
 
+/// For each of `positions`, the vector to its nearest fellow, or with `in_line` (a queue
+/// head first) to the one ahead, the head's to the one behind; `None` for a group of one.
+fn line_neighbours(positions: &[Point2], in_line: bool) -> Vec<Option<groupjoin_geometry::math::Vector2>> {
+    if !in_line || positions.len() < 2 {
+        return nearest_fellows(positions);
+    }
+    (0..positions.len()).map(|k| Some(positions[if k == 0 { 1 } else { k - 1 }] - positions[k])).collect()
+}
+
 /// The person tokens, membership codes and mask: the members, then the nearest others,
 /// `max_people` in all (zero-padded).
 fn tokens(input: &GoalInput<'_>, frame: &MapFrame, max_people: usize) -> (Vec<[f32; 4]>, Vec<u32>, Vec<f32>) {
@@ -247,17 +277,18 @@ mod tests {
         f.raster[c * f.frame.len() + iy * f.frame.size + ix]
     }
 
+    /// People at `(x, y, yaw)`, ids in order.
+    fn people_at(spots: &[(f64, f64, f64)]) -> Vec<Person> {
+        spots.iter().enumerate().map(|(i, &(x, y, yaw))| Person::new(i as u32, Point2::new(x, y), Some(yaw))).collect()
+    }
+
     #[test]
     fn the_local_channels_read_behind_a_tail_and_along_its_line() {
         // A line facing +x, then turning: the tail at (0, -1.6) faces +y towards (0, -0.8).
         let spots = [(2.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, -0.8, 1.57), (0.0, -1.6, 1.57)];
-        let members: Vec<Person> = spots
-            .iter()
-            .enumerate()
-            .map(|(i, &(x, y, yaw))| Person::new(i as u32, Point2::new(x, y), Some(yaw)))
-            .collect();
+        let members = people_at(&spots);
         let text = vec![0.0f32; 4];
-        let input = GoalInput { members: &members, others: &[], obstacles: &[], robot_radius: 0.3, text: &text };
+        let input = GoalInput::new(&members, &[], &[], 0.3, &text);
         let f = Features::new(&input, 3.0, 48, 32);
         assert_eq!(f.raster.len(), CHANNELS * f.frame.len());
         // Right behind the tail: its own facing points away from the cell.
@@ -270,5 +301,39 @@ mod tests {
         assert!((f64::from(channel(&f, 12, behind)) - ahead.y).abs() < 1e-3);
         // Beside the head, which looks away from the line: in front of it.
         assert!(channel(&f, 10, Point2::new(2.7, 0.0)) > 0.95);
+    }
+
+    #[test]
+    fn in_line_the_direction_at_a_tail_is_to_the_one_ahead() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        // A line that doubles back: four along -x from the head at (0, 0), then back
+        // along +x 0.6 m to the side, the tail at (-1.4, -0.6) with (-1.4, 0) beside it
+        // nearer than the one ahead (-2.1, -0.6).
+        let spots = [
+            (0.0, 0.0, 0.0),
+            (-0.7, 0.0, 0.0),
+            (-1.4, 0.0, 0.0),
+            (-2.1, 0.0, 0.0),
+            (-2.1, -0.6, FRAC_PI_2),
+            (-1.4, -0.6, PI),
+        ];
+        let members = people_at(&spots);
+        let text = vec![0.0f32; 4];
+        let behind = Point2::new(-1.0, -0.75);
+        let along = |in_line: bool| {
+            let input = GoalInput { in_line, ..GoalInput::new(&members, &[], &[], 0.3, &text) };
+            let f = Features::new(&input, 3.0, 48, 32);
+            let d = |a: (f64, f64), b: (f64, f64)| {
+                let v = f.frame.to_local(&Point2::new(b.0, b.1)) - f.frame.to_local(&Point2::new(a.0, a.1));
+                v / v.norm()
+            };
+            let got = (f64::from(channel(&f, 11, behind)), f64::from(channel(&f, 12, behind)));
+            (got, d((-1.4, -0.6), (-2.1, -0.6)), d((-1.4, -0.6), (-1.4, 0.0)))
+        };
+        let ((x, y), ahead, _) = along(true);
+        assert!((x - ahead.x).abs() < 1e-3 && (y - ahead.y).abs() < 1e-3, "{x} {y} {ahead:?}");
+        // Without the order, the nearest fellow: the one in the next row.
+        let ((x, y), _, beside) = along(false);
+        assert!((x - beside.x).abs() < 1e-3 && (y - beside.y).abs() < 1e-3, "{x} {y} {beside:?}");
     }
 }

@@ -24,7 +24,9 @@
 //! let model = GoalModel::from_dir("weights/goal")?;
 //! let queue: Vec<Person> = (0..4).map(|i| Person::new(i, Point2::new(-0.8 * i as f64, 0.0), Some(0.0))).collect();
 //! let text = vec![0.0f32; 384]; // the instruction's embedding, from groupjoin-text
-//! let map = model.predict(&GoalInput { members: &queue, others: &[], obstacles: &[], robot_radius: 0.3, text: &text })?;
+//! // The queue in line order, head first.
+//! let input = GoalInput { in_line: true, ..GoalInput::new(&queue, &[], &[], 0.3, &text) };
+//! let map = model.predict(&input)?;
 //! let best = map.modes(1)[0];
 //! println!("join at ({:.2}, {:.2}) facing {:.2}", best.pose.x, best.pose.y, best.pose.yaw);
 //! # Ok::<(), groupjoin_goal::GoalError>(())
