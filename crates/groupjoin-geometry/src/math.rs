@@ -62,12 +62,17 @@ pub fn heading_of(v: &Vector2) -> Option<Real> {
     (v.norm() > DEFAULT_EPSILON).then(|| normalize_angle(v.y.atan2(v.x)))
 }
 
-/// Distance from `p` to the segment `a -> b` (to `a` when the segment is a point).
-pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> Real {
+/// The point of the segment `a -> b` nearest to `p` (`a` when the segment is a point).
+pub fn segment_closest(p: &Point2, a: &Point2, b: &Point2) -> Point2 {
     let ab = b - a;
     let len2 = ab.norm_squared();
     let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + ab * t)).norm()
+    a + ab * t
+}
+
+/// Distance from `p` to the segment `a -> b` (to `a` when the segment is a point).
+pub fn segment_distance(p: &Point2, a: &Point2, b: &Point2) -> Real {
+    (p - segment_closest(p, a, b)).norm()
 }
 
 /// The unit facing vector `(cos yaw, sin yaw)`.

@@ -5,7 +5,7 @@
 //! candidates; this completes its pick, as [`crate::continue_queue`] does for a queue).
 //! The table itself says who belongs: everyone standing at its edge and facing it.
 
-use groupjoin_geometry::math::{Point2, angle_between, heading_of};
+use groupjoin_geometry::math::{Point2, angle_between, heading_of, segment_closest};
 use groupjoin_geometry::{Obstacle, Person, PersonId};
 
 /// When a person stands at a fixture ([`fixture_closure`]).
@@ -37,13 +37,7 @@ impl<'a> Outline<'a> {
         // A polygon is closed; a segment has one edge and a point a zero-length one.
         let edges = if n >= 3 { n } else { n.min(1) };
         (0..edges)
-            .map(|i| {
-                let (a, b) = (self.vertices[i], self.vertices[(i + 1) % n]);
-                let ab = b - a;
-                let len2 = ab.norm_squared();
-                let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
-                a + ab * t
-            })
+            .map(|i| segment_closest(p, &self.vertices[i], &self.vertices[(i + 1) % n]))
             .min_by(|a, b| (a - p).norm_squared().total_cmp(&(b - p).norm_squared()))
     }
 
@@ -77,12 +71,12 @@ pub fn fixture_closure(
     let mut ids = members.to_vec();
     ids.sort_unstable();
     ids.dedup();
-    let inside: Vec<bool> = people.iter().map(|p| ids.binary_search(&p.id).is_ok()).collect();
+    let member: Vec<bool> = people.iter().map(|p| ids.binary_search(&p.id).is_ok()).collect();
     let mut out = ids.clone();
     for vertices in fixtures.iter().filter(|v| !v.is_empty()) {
         let outline = Outline::new(vertices);
         let at_it: Vec<bool> = people.iter().map(|p| outline.attended_by(p, at)).collect();
-        let held = people.iter().zip(&inside).zip(&at_it).filter(|((_, m), a)| **m && **a).count();
+        let held = (0..people.len()).filter(|&k| member[k] && at_it[k]).count();
         if held < 2 || 2 * held < ids.len() {
             continue;
         }
@@ -90,7 +84,7 @@ pub fn fixture_closure(
             if out.len() >= max_size {
                 break;
             }
-            if !inside[k] && at_it[k] && !out.contains(&p.id) {
+            if !member[k] && at_it[k] && !out.contains(&p.id) {
                 out.push(p.id);
             }
         }
