@@ -18,9 +18,13 @@ pub struct ChainParams {
     /// radians (default `0.85`, about 49 degrees: people looking at their phones face up
     /// to 45 degrees off the person ahead).
     pub cone: f64,
-    /// Largest difference between the two facings, radians (default `2.1`, 120 degrees:
-    /// the corner of an L-shaped queue turns 90 degrees; people facing each other, 180
-    /// degrees apart, are a conversation, not a queue).
+    /// How far, radians, the person ahead may face away from both the follower's facing
+    /// and the direction to them (default `2.1`, 120 degrees): the one ahead faces on
+    /// along the line, or turns at most this far (the corner of an L-shaped queue, or
+    /// each quarter turn of a snaking one, turns 90 degrees), and never back at the one
+    /// behind (people facing each other are a conversation, not a queue). Either
+    /// reference will do, so that a follower's glance at a phone where the line turns
+    /// does not break it.
     pub turn: f64,
     /// Largest bend, radians, where a line goes on through someone whose own facing does
     /// not lead on (unknown, or a glance at a phone beyond `cone`): the person ahead of
@@ -158,7 +162,10 @@ fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
             }
             let Some(dir) = heading_of(&d) else { continue };
             let off = angle_between(yaw, dir);
-            if off > params.cone || q.yaw.is_some_and(|qy| angle_between(qy, yaw) > params.turn) {
+            // The one ahead faces back only when they turn too far from both the
+            // follower's facing and the direction to them.
+            let faces_back = |qy: f64| angle_between(qy, yaw) > params.turn && angle_between(qy, dir) > params.turn;
+            if off > params.cone || q.yaw.is_some_and(faces_back) {
                 continue;
             }
             // Straight ahead counts for more than a nearer person at the cone's edge.
@@ -334,6 +341,28 @@ mod tests {
         let line: Vec<Person> = people.iter().filter(|q| q.id != 6).copied().collect();
         assert_eq!(chain_order(&line, &p), Some(vec![0, 1, 2, 3, 4, 5]));
         assert_eq!(chain_order(&people, &p), None, "the bystander is in no line");
+    }
+
+    #[test]
+    fn a_glance_at_a_phone_where_a_snaking_line_turns_does_not_break_it() {
+        // The U of a stanchion lane: 2 is last of the first row (facing +x), 3 steps
+        // aside (facing +y, to 2), 4 comes back (facing -x, to 3). 3 glances 40 degrees
+        // at a phone away from the line, 2 glances 20 degrees the other way: their
+        // facings are 150 degrees apart, though 2 faces on, 110 degrees from the
+        // direction 3 looks in.
+        let people = vec![
+            at(0, 0.0, 0.0, 0.0),
+            at(1, -0.8, 0.0, 0.0),
+            at(2, -1.6, 0.0, -0.35),
+            at(3, -1.6, -0.9, FRAC_PI_2 + 0.7),
+            at(4, -0.8, -0.9, PI),
+            at(5, 0.0, -0.9, PI),
+        ];
+        let p = ChainParams::default();
+        assert!(queue_chains(&people, &p).contains(&vec![0, 1, 2, 3, 4, 5]), "{:?}", queue_chains(&people, &p));
+        // A pair facing each other is still no line, whatever the glances.
+        let pair = vec![at(0, 0.0, 0.0, PI - 0.5), at(1, -0.9, 0.0, 0.4)];
+        assert!(queue_chains(&pair, &p).is_empty(), "{:?}", queue_chains(&pair, &p));
     }
 
     #[test]
