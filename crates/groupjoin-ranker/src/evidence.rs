@@ -119,10 +119,12 @@ pub fn named_place(instruction: &str) -> Option<String> {
 }
 
 /// How much a group's shape, read from positions and facings alone, looks like a queue
-/// (members face along the line to their nearest fellow, all the same way), a
+/// (members face along the line to their nearest fellow, the way that fellow faces), a
 /// conversation (they face the centroid, not one way) and an audience (they face the
 /// same way, their nearest fellows beside them), each in `[0, 1]`. Members of unknown
-/// facing add nothing.
+/// facing add nothing. A queue's alignment is the larger of the whole group's and its
+/// neighbours': the rows of a line that snakes back face opposite ways and cancel out
+/// over the group, and such a line is no less a queue.
 pub fn shape_scores(members: &[(Point2, Option<Vector2>)]) -> [f64; Topology::COUNT] {
     let n = members.len();
     if n < 2 {
@@ -138,7 +140,21 @@ pub fn shape_scores(members: &[(Point2, Option<Vector2>)]) -> [f64; Topology::CO
         along += fellow.and_then(|d| d.try_normalize(1e-9)).map_or(0.0, |d| f.dot(&d).abs());
     }
     let (inward, along) = (inward / n as f64, along / n as f64);
-    [aligned * along, inward * (1.0 - aligned), aligned * (1.0 - along)]
+    [aligned.max(neighbour_alignment(members)) * along, inward * (1.0 - aligned), aligned * (1.0 - along)]
+}
+
+/// The mean over members of how much each faces the way their nearest fellow faces
+/// (`0` for opposite or crossing facings; members or fellows of unknown facing add 0).
+fn neighbour_alignment(members: &[(Point2, Option<Vector2>)]) -> f64 {
+    let agreement = |i: usize, p: &Point2, f: &Vector2| {
+        let nearest = (0..members.len())
+            .filter(|&j| j != i)
+            .min_by(|&a, &b| (members[a].0 - p).norm_squared().total_cmp(&(members[b].0 - p).norm_squared()))?;
+        members[nearest].1.map(|g| f.dot(&g).max(0.0))
+    };
+    let sum: f64 =
+        members.iter().enumerate().filter_map(|(i, (p, f))| f.as_ref().and_then(|f| agreement(i, p, f))).sum();
+    sum / members.len().max(1) as f64
 }
 
 /// The evidence of one ranking.
@@ -286,6 +302,21 @@ mod tests {
             assert_eq!(best, t.index(), "{t}: {s:?}");
             assert!(s[t.index()] > 0.9, "{t}: {s:?}");
         }
+    }
+
+    #[test]
+    fn a_line_that_snakes_back_is_still_queue_shaped() {
+        // Five facing +x, then five a metre aside facing -x: the facings cancel out over
+        // the group, not between neighbours.
+        let row = |y: f64, yaw: f64| (0..5).map(move |i| (Point2::new(0.6 * i as f64, y), Some(facing(yaw))));
+        let snake: Vec<(Point2, Option<Vector2>)> = row(0.0, 0.0).chain(row(-1.0, std::f64::consts::PI)).collect();
+        let s = shape_scores(&snake);
+        assert!(s[Topology::Queue.index()] > 0.9, "{s:?}");
+        assert!(s[Topology::Audience.index()] < 0.1, "{s:?}");
+        // People who each face a different way are no queue, however they stand.
+        let scattered: Vec<(Point2, Option<Vector2>)> =
+            (0..6).map(|i| (Point2::new(0.6 * i as f64, 0.0), Some(facing(f64::from(i) * 2.1)))).collect();
+        assert!(shape_scores(&scattered)[Topology::Queue.index()] < 0.5, "{:?}", shape_scores(&scattered));
     }
 
     #[test]
