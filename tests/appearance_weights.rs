@@ -21,7 +21,7 @@ use rand::{RngExt, SeedableRng};
 /// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed sets by clothing
 /// colour, with the cue and without it, in distribution and on the shifted split.
 const RECORDED: [(Split, (f64, f64)); 2] =
-    [(Split::InDistribution, (0.9628, 0.6480)), (Split::Shifted, (0.9297, 0.6472))];
+    [(Split::InDistribution, (0.9628, 0.6480)), (Split::Shifted, (0.9330, 0.6511))];
 
 /// Recorded too: of the in-distribution scenes with a colour nobody wears, how many there
 /// are and how many the cue answers "no group fits"; and how many of the 60 named by

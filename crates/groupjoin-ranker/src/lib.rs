@@ -60,8 +60,8 @@ pub mod viewpoint;
 use std::path::Path;
 
 use candle_core::{DType, Tensor};
-use groupjoin_geometry::PersonId;
 use groupjoin_geometry::math::Point2;
+use groupjoin_geometry::{Person, PersonId};
 use groupjoin_social::Topology;
 use groupjoin_text::TextEncoding;
 
@@ -420,23 +420,29 @@ pub fn rank_instruction_with(
     let mut ranking = rank_scene_with(model, scene, features, (hypotheses, members), text, prior.as_deref())?;
     ranking.topology = topology_with_word(&ranking.topology_probs, instruction, cfg.topology_word_prior);
     if count::stated_count(instruction).is_none() {
-        ranking.best = completed(cfg, scene, hypotheses, ranking.best, ranking.topology);
+        let named = evidence::named_topology(instruction);
+        (ranking.best, ranking.topology) = completed(cfg, scene, hypotheses, ranking.best, ranking.topology, named);
     }
     Ok(ranking)
 }
 
 /// The candidate that is `hypotheses[best]` completed as the config asks for a group of
 /// `topology` ([`Config::queue_continuation`], [`Config::face_to_face`],
-/// [`Config::fixture_closure`]), or `best`.
+/// [`Config::fixture_closure`]), or `best`, with its topology. One row of people at a
+/// table, facing across it, looks like an audience; when the instruction does not name
+/// an audience and the fixture's closure takes in people facing them from the other
+/// side, the whole table is the pick, and a conversation.
 fn completed(
     cfg: &Config,
     scene: &SceneInput<'_>,
     hypotheses: &[Vec<PersonId>],
     best: usize,
     topology: Topology,
-) -> usize {
+    named: Option<Topology>,
+) -> (usize, Topology) {
     let (people, group) = (scene.people, &hypotheses[best]);
     let most = hypotheses.iter().map(Vec::len).max().unwrap_or(0);
+    let outlines: Vec<&[Point2]> = scene.landmarks.iter().map(|l| l.outline.as_slice()).collect();
     let mut pick = best;
     match topology {
         Topology::Queue => {
@@ -451,15 +457,39 @@ fn completed(
                 pick = candidate_or(hypotheses, &whole, pick);
             }
             if let Some(at) = cfg.fixture_closure {
-                let outlines: Vec<&[Point2]> = scene.landmarks.iter().map(|l| l.outline.as_slice()).collect();
                 let whole =
                     groupjoin_partition::fixture_closure(people, &hypotheses[pick], &outlines, &at.into(), most);
                 pick = candidate_or(hypotheses, &whole, pick);
             }
         }
-        Topology::Audience => {}
+        Topology::Audience => {
+            if let Some(at) = cfg.fixture_closure
+                && named != Some(Topology::Audience)
+            {
+                let whole = groupjoin_partition::fixture_closure(people, group, &outlines, &at.into(), most);
+                let table = candidate_or(hypotheses, &whole, pick);
+                if table != pick && faces_across(people, group, &whole) {
+                    return (table, Topology::Conversation);
+                }
+            }
+        }
     }
-    pick
+    (pick, topology)
+}
+
+/// Whether someone in `whole` but not in `group` faces a member of `group` from the
+/// front, the two facing opposite ways (more than 120 degrees apart): the other side
+/// of a table, not more of one row.
+fn faces_across(people: &[Person], group: &[PersonId], whole: &[PersonId]) -> bool {
+    let find = |id: &PersonId| people.iter().find(|p| p.id == *id);
+    let facing = |p: &Person| p.yaw.map(groupjoin_geometry::math::facing);
+    let members: Vec<&Person> = group.iter().filter_map(find).collect();
+    whole.iter().filter(|id| !group.contains(id)).filter_map(find).any(|o| {
+        let Some(fo) = facing(o) else { return false };
+        members
+            .iter()
+            .any(|m| facing(m).is_some_and(|fm| fm.dot(&fo) < -0.5 && fo.dot(&(m.position - o.position)) > 0.0))
+    })
 }
 
 /// The candidate holding exactly `group` (ids sorted), or `best` when `group` is the
@@ -574,10 +604,33 @@ mod tests {
         let hypotheses = vec![vec![0, 1, 3, 4], vec![0, 1, 2, 3, 4, 5], vec![2, 5]];
         let off = Config::default();
         let on = Config { fixture_closure: Some(AtFixture { reach: 0.8, cone: 0.8 }), ..Config::default() };
-        assert_eq!(completed(&off, &scene, &hypotheses, 0, Topology::Conversation), 0);
-        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Conversation), 1);
+        assert_eq!(completed(&off, &scene, &hypotheses, 0, Topology::Conversation, None).0, 0);
+        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Conversation, None).0, 1);
         // Not for a queue, and not when the whole table is no candidate.
-        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Queue), 0);
-        assert_eq!(completed(&on, &scene, &hypotheses[..1], 0, Topology::Conversation), 0);
+        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Queue, None).0, 0);
+        assert_eq!(completed(&on, &scene, &hypotheses[..1], 0, Topology::Conversation, None).0, 0);
+        // One side of the table read as an audience: the table, and a conversation, unless
+        // the instruction asks for an audience.
+        let row = vec![vec![0, 1, 2], vec![0, 1, 2, 3, 4, 5]];
+        assert_eq!(completed(&on, &scene, &row, 0, Topology::Audience, None), (1, Topology::Conversation));
+        assert_eq!(completed(&off, &scene, &row, 0, Topology::Audience, None), (0, Topology::Audience));
+        let asked = Some(Topology::Audience);
+        assert_eq!(completed(&on, &scene, &row, 0, Topology::Audience, asked), (0, Topology::Audience));
+    }
+
+    #[test]
+    fn an_audience_along_a_railing_stays_an_audience() {
+        use groupjoin_geometry::{Person, Pose2};
+        // Two rows along a railing at y = 0.5, all facing it (+y); a candidate holds the
+        // front row's left half, another everyone at the railing.
+        let people: Vec<Person> = (0..6)
+            .map(|k| Person::new(k, Point2::new(0.7 * f64::from(k), 0.0), Some(std::f64::consts::FRAC_PI_2)))
+            .collect();
+        let railing = vec![Point2::new(-0.5, 0.5), Point2::new(4.0, 0.5)];
+        let landmarks = [LandmarkInput { label_embedding: vec![], outline: railing }];
+        let scene = SceneInput { robot: Pose2::identity(), people: &people, landmarks: &landmarks };
+        let hypotheses = vec![vec![0, 1, 2], vec![0, 1, 2, 3, 4, 5]];
+        let on = Config { fixture_closure: Some(AtFixture { reach: 0.8, cone: 0.8 }), ..Config::default() };
+        assert_eq!(completed(&on, &scene, &hypotheses, 0, Topology::Audience, None), (0, Topology::Audience));
     }
 }

@@ -148,9 +148,11 @@ pub struct Config {
     /// A best candidate read as a conversation takes in everyone else standing at a
     /// landmark most of its members stand at, facing it
     /// ([`groupjoin_partition::fixture_closure`]: the far end of a long table), when the
-    /// instruction states no count and that group is a candidate too. `None` (the
-    /// default, and files without the field) leaves the pick alone. Not learned: chosen
-    /// on the selection seed.
+    /// instruction states no count and that group is a candidate too. A best candidate
+    /// read as an audience, when the instruction names none, is completed so too if that
+    /// takes in someone facing a member from across the fixture (one side of a table),
+    /// and is then a conversation. `None` (the default, and files without the field)
+    /// leaves the pick alone. Not learned: chosen on the selection seed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fixture_closure: Option<AtFixture>,
 }
