@@ -182,7 +182,9 @@ pub struct Ranking {
     pub best: usize,
     /// The best hypothesis's topology: the likeliest of `topology_probs` or, ranked with
     /// the instruction's words ([`Ranker::rank_instruction`]), of `topology_probs` with
-    /// the topology the instruction names by a word as a prior ([`topology_with_word`]).
+    /// the topology the instruction names by a word as a prior ([`topology_with_word`]);
+    /// a conversation where one side of a table, read as an audience, was completed to
+    /// the whole table ([`Config::fixture_closure`]).
     pub topology: Topology,
     /// Probabilities of queue, conversation, audience for the best hypothesis.
     pub topology_probs: [f32; Topology::COUNT],
@@ -586,7 +588,7 @@ mod tests {
 
     #[test]
     fn a_conversation_at_one_end_of_a_table_is_completed_to_the_whole_table() {
-        use groupjoin_geometry::{Person, Pose2};
+        use groupjoin_geometry::Pose2;
         // Three a side of a table along x, facing across; a candidate holds one end.
         let people: Vec<Person> = (0..3)
             .flat_map(|k| {
@@ -620,9 +622,9 @@ mod tests {
 
     #[test]
     fn an_audience_along_a_railing_stays_an_audience() {
-        use groupjoin_geometry::{Person, Pose2};
-        // Two rows along a railing at y = 0.5, all facing it (+y); a candidate holds the
-        // front row's left half, another everyone at the railing.
+        use groupjoin_geometry::Pose2;
+        // Six in a row along a railing at y = 0.5, all facing it (+y); a candidate holds
+        // the left half, another everyone at the railing.
         let people: Vec<Person> = (0..6)
             .map(|k| Person::new(k, Point2::new(0.7 * f64::from(k), 0.0), Some(std::f64::consts::FRAC_PI_2)))
             .collect();
