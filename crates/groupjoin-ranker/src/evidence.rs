@@ -14,7 +14,7 @@
 
 use groupjoin_geometry::math::{Point2, Vector2};
 use groupjoin_social::Topology;
-use groupjoin_social::group::{centroid, nearest_fellows};
+use groupjoin_social::group::{centroid, nearest_fellow_indices};
 
 use crate::features::LandmarkInput;
 
@@ -133,28 +133,18 @@ pub fn shape_scores(members: &[(Point2, Option<Vector2>)]) -> [f64; Topology::CO
     let positions: Vec<Point2> = members.iter().map(|(p, _)| *p).collect();
     let c = centroid(&positions);
     let aligned = members.iter().filter_map(|(_, f)| *f).sum::<Vector2>().norm() / n as f64;
-    let (mut inward, mut along) = (0.0, 0.0);
-    for ((p, f), fellow) in members.iter().zip(nearest_fellows(&positions)) {
+    let (mut inward, mut along, mut agree) = (0.0, 0.0, 0.0);
+    for ((p, f), fellow) in members.iter().zip(nearest_fellow_indices(&positions)) {
         let Some(f) = f else { continue };
         inward += (c - p).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d).max(0.0));
-        along += fellow.and_then(|d| d.try_normalize(1e-9)).map_or(0.0, |d| f.dot(&d).abs());
+        let Some(j) = fellow else { continue };
+        along += (members[j].0 - p).try_normalize(1e-9).map_or(0.0, |d| f.dot(&d).abs());
+        // How far each faces the way their nearest fellow faces: a snaking line's rows
+        // cancel out in the mean facing, but each member still faces like the next.
+        agree += members[j].1.map_or(0.0, |g| f.dot(&g).max(0.0));
     }
-    let (inward, along) = (inward / n as f64, along / n as f64);
-    [aligned.max(neighbour_alignment(members)) * along, inward * (1.0 - aligned), aligned * (1.0 - along)]
-}
-
-/// The mean over members of how much each faces the way their nearest fellow faces
-/// (`0` for opposite or crossing facings; members or fellows of unknown facing add 0).
-fn neighbour_alignment(members: &[(Point2, Option<Vector2>)]) -> f64 {
-    let agreement = |i: usize, p: &Point2, f: &Vector2| {
-        let nearest = (0..members.len())
-            .filter(|&j| j != i)
-            .min_by(|&a, &b| (members[a].0 - p).norm_squared().total_cmp(&(members[b].0 - p).norm_squared()))?;
-        members[nearest].1.map(|g| f.dot(&g).max(0.0))
-    };
-    let sum: f64 =
-        members.iter().enumerate().filter_map(|(i, (p, f))| f.as_ref().and_then(|f| agreement(i, p, f))).sum();
-    sum / members.len().max(1) as f64
+    let (inward, along, agree) = (inward / n as f64, along / n as f64, agree / n as f64);
+    [aligned.max(agree) * along, inward * (1.0 - aligned), aligned * (1.0 - along)]
 }
 
 /// The evidence of one ranking.

@@ -444,7 +444,8 @@ fn completed(
 ) -> (usize, Topology) {
     let (people, group) = (scene.people, &hypotheses[best]);
     let most = hypotheses.iter().map(Vec::len).max().unwrap_or(0);
-    let outlines: Vec<&[Point2]> = scene.landmarks.iter().map(|l| l.outline.as_slice()).collect();
+    // Only the fixture closures read the outlines.
+    let outlines = || -> Vec<&[Point2]> { scene.landmarks.iter().map(|l| l.outline.as_slice()).collect() };
     let mut pick = best;
     match topology {
         Topology::Queue => {
@@ -460,7 +461,7 @@ fn completed(
             }
             if let Some(at) = cfg.fixture_closure {
                 let whole =
-                    groupjoin_partition::fixture_closure(people, &hypotheses[pick], &outlines, &at.into(), most);
+                    groupjoin_partition::fixture_closure(people, &hypotheses[pick], &outlines(), &at.into(), most);
                 pick = candidate_or(hypotheses, &whole, pick);
             }
         }
@@ -468,7 +469,7 @@ fn completed(
             if let Some(at) = cfg.fixture_closure
                 && named != Some(Topology::Audience)
             {
-                let whole = groupjoin_partition::fixture_closure(people, group, &outlines, &at.into(), most);
+                let whole = groupjoin_partition::fixture_closure(people, group, &outlines(), &at.into(), most);
                 let table = candidate_or(hypotheses, &whole, pick);
                 if table != pick && faces_across(people, group, &whole) {
                     return (table, Topology::Conversation);

@@ -21,22 +21,25 @@ pub fn mean_distance(points: &[Point2], c: &Point2) -> f64 {
     points.iter().map(|m| (m - c).norm()).sum::<f64>() / points.len().max(1) as f64
 }
 
-/// Each point's offset to the nearest other point (`None` for a lone point): for a
-/// queue's tail, the way the line runs; the goal decoder's local raster channels and the
-/// ranker's shape scores read it.
-pub fn nearest_fellows(points: &[Point2]) -> Vec<Option<Vector2>> {
+/// The index of each point's nearest other point (`None` for a lone point; the first of
+/// equally near ones).
+pub fn nearest_fellow_indices(points: &[Point2]) -> Vec<Option<usize>> {
     points
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            points
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(_, q)| q - p)
-                .min_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()))
+            (0..points.len())
+                .filter(|&j| j != i)
+                .min_by(|&a, &b| (points[a] - p).norm_squared().total_cmp(&(points[b] - p).norm_squared()))
         })
         .collect()
+}
+
+/// Each point's offset to the nearest other point (`None` for a lone point): for a
+/// queue's tail, the way the line runs; the goal decoder's local raster channels and the
+/// ranker's shape scores read it.
+pub fn nearest_fellows(points: &[Point2]) -> Vec<Option<Vector2>> {
+    points.iter().zip(nearest_fellow_indices(points)).map(|(p, j)| j.map(|j| points[j] - p)).collect()
 }
 
 /// Distance from `p` to the segment `a -> b` (the geometry crate's, which the planner
