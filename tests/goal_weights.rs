@@ -13,9 +13,12 @@ use groupjoin_sim::{SimParams, scene_at};
 /// Figures on the first 100 validation scenes (`groupjoin simulate --count 2000 --seed 2`),
 /// as recorded in weights/goal/PROVENANCE.md: pose validity of the lowest-energy mode, and
 /// of 10 samples (seed 0) as mean over the sample indices, each pose through the energy
-/// cut-off and the clearance check as the pipeline returns them.
+/// cut-off and the clearance check as the pipeline returns them; and the lowest mode's
+/// median distance to the simulator's joiner slot (m), which tells these weights from
+/// any others that also score 100 %.
 const MODE_POSE_100: f64 = 100.0;
 const SAMPLE_POSE_100: f64 = 100.0;
+const MODE_MEDIAN_100: f64 = 0.3663;
 
 fn dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name)
@@ -37,9 +40,11 @@ fn shipped_goal_decoder_reproduces_its_recorded_figures() {
     let modes = score(&scenes, 1, |s| goal.poses(s, 1, false, 0).unwrap()).unwrap();
     let samples = score(&scenes, 10, |s| goal.poses(s, 10, true, 0).unwrap()).unwrap();
     let (m, s) = (modes.rows.last().unwrap().pose.mean, samples.rows.last().unwrap().pose.mean);
-    eprintln!("lowest mode {m:.2} %, 10 samples {s:.2} %");
+    let median = modes.agreement.median;
+    eprintln!("lowest mode {m:.2} % (median to the joiner slot {median:.4} m), 10 samples {s:.2} %");
     assert!((m - MODE_POSE_100).abs() < 1e-6, "lowest mode: {m}");
     assert!((s - SAMPLE_POSE_100).abs() < 1e-6, "samples: {s}");
+    assert!((median - MODE_MEDIAN_100).abs() < 1e-3, "median: {median}");
 }
 
 #[test]
