@@ -175,6 +175,11 @@ pub(crate) struct TrainRankerArgs {
     /// Robot placements per recorded target group (each a scene of its own).
     #[arg(long, default_value_t = 3)]
     recorded_placements: u64,
+    /// Also give every training scene its other groups as negatives (the lookalikes
+    /// only the instruction's cue tells apart). Tried on 2026-12-22 and not shipped: see
+    /// `weights/ranker/PROVENANCE.md`.
+    #[arg(long)]
+    other_groups: bool,
     /// Share of the simulated training scenes that get a crowd: 10 to --crowd-max
     /// bystanders facing anywhere within --crowd-radius of the robot, as `eval grounding
     /// --crowd` adds them (seeded by --train-seed).
@@ -283,7 +288,7 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
             sims.extend(datasets.iter().flat_map(|d| groupjoin::eval::fformation::grounding_scenes(d, 100 + p)));
         }
     }
-    let train = samples(&sims, &labels, &cfg, args.train_seed)?;
+    let train = samples(&sims, &labels, &cfg, args.train_seed, args.other_groups)?;
     let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
     eprintln!(
         "built {} samples ({rows} hypotheses; {}; {crowded} of them in a crowd) in {:.1} s",

@@ -189,12 +189,26 @@ fn mismatched_instruction(rng: &mut ChaCha8Rng, sim: &Simulated) -> String {
     }
 }
 
-/// The hypotheses of a training scene: the truth first, then spectral candidates and
-/// perturbed negatives that differ from every hypothesis already chosen.
-fn training_hypotheses(rng: &mut ChaCha8Rng, truth: &[u32], people: &[Person]) -> Result<Vec<Vec<u32>>> {
+/// The hypotheses of a training scene: the truth first, then the scene's other groups
+/// (those of two or more in view: the lookalikes that only the instruction's cue tells
+/// apart, such as another group of the same size for "the two people chatting"), then
+/// spectral candidates and perturbed negatives that differ from every hypothesis already
+/// chosen.
+fn training_hypotheses(
+    rng: &mut ChaCha8Rng,
+    truth: &[u32],
+    others: &[&[u32]],
+    people: &[Person],
+) -> Result<Vec<Vec<u32>>> {
     let mut hyps: Vec<Vec<u32>> = vec![truth.to_vec()];
+    for other in others {
+        let seen: Vec<u32> = other.iter().copied().filter(|id| people.iter().any(|p| p.id == *id)).collect();
+        if seen.len() >= 2 && f1(&seen, truth) < 1.0 {
+            hyps.push(seen);
+        }
+    }
     let mut spectral = candidates(people)?;
-    spectral.retain(|h| f1(h, truth) < 1.0);
+    spectral.retain(|h| f1(h, truth) < 1.0 && !hyps.iter().any(|g| f1(g, h) == 1.0));
     hyps.extend(spectral.sample(rng, SPECTRAL_NEGATIVES).cloned());
     let pos: HashMap<u32, _> = people.iter().map(|p| (p.id, p.position)).collect();
     let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
@@ -215,12 +229,19 @@ fn training_hypotheses(rng: &mut ChaCha8Rng, truth: &[u32], people: &[Person]) -
     Ok(hyps)
 }
 
-/// Training samples of simulated scenes, seeded by `seed`.
+/// Training samples of simulated scenes, seeded by `seed`; with `other_groups`, each
+/// scene's other groups are among its negatives (see `training_hypotheses`).
 ///
 /// # Errors
 /// The encoder's, the generator's, and [`crate::DataError::Scene`] for a scene without
 /// positions.
-pub fn samples(sims: &[Simulated], labels: &Labels<'_>, cfg: &Config, seed: u64) -> Result<Vec<Sample>> {
+pub fn samples(
+    sims: &[Simulated],
+    labels: &Labels<'_>,
+    cfg: &Config,
+    seed: u64,
+    other_groups: bool,
+) -> Result<Vec<Sample>> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut texts = Vec::with_capacity(2 * sims.len());
     for s in sims {
@@ -238,7 +259,9 @@ pub fn samples(sims: &[Simulated], labels: &Labels<'_>, cfg: &Config, seed: u64)
         let landmarks = labels.landmarks(&s.scene)?;
         let input = SceneInput { robot, people: &people, landmarks: &landmarks };
         let features = scene_features(&input, cfg.scale, cfg.text_dim)?;
-        let hyps = training_hypotheses(&mut rng, truth, &people)?;
+        let others: Vec<&[u32]> =
+            if other_groups { s.groups[1..].iter().map(|g| g.members.as_slice()).collect() } else { Vec::new() };
+        let hyps = training_hypotheses(&mut rng, truth, &others, &people)?;
         let f1s: Vec<f32> = hyps.iter().map(|h| f1(h, truth)).collect();
         let members = hyps.iter().map(|h| features.member_indices(h)).collect::<Result<Vec<_>, _>>()?;
         out.push(Sample {
@@ -402,5 +425,32 @@ impl Prepared {
             text,
             extra,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use groupjoin_geometry::math::Point2;
+
+    #[test]
+    fn the_scenes_other_groups_are_negatives_where_they_are_in_view() {
+        // Two pairs far apart and a third pair of which one member is out of view.
+        let people: Vec<Person> = [(0, 0.0), (1, 0.8), (2, 6.0), (3, 6.8), (4, 12.0)]
+            .map(|(id, x)| Person::new(id, Point2::new(x, 0.0), Some(0.0)))
+            .to_vec();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let others: [&[u32]; 2] = [&[2, 3], &[4, 9]];
+        let hyps = training_hypotheses(&mut rng, &[0, 1], &others, &people).unwrap();
+        assert_eq!(hyps[0], vec![0, 1]);
+        assert_eq!(hyps[1], vec![2, 3], "the other pair is the first negative");
+        assert!(!hyps.iter().any(|h| h == &[4] || h.contains(&9)), "a group of one in view is no negative: {hyps:?}");
+        let sorted = |h: &Vec<u32>| {
+            let mut h = h.clone();
+            h.sort_unstable();
+            h
+        };
+        let unique: std::collections::HashSet<Vec<u32>> = hyps.iter().map(sorted).collect();
+        assert_eq!(unique.len(), hyps.len(), "no hypothesis twice: {hyps:?}");
     }
 }
