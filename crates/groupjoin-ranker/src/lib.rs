@@ -485,13 +485,12 @@ fn completed(
 /// of a table, not more of one row.
 fn faces_across(people: &[Person], group: &[PersonId], whole: &[PersonId]) -> bool {
     let find = |id: &PersonId| people.iter().find(|p| p.id == *id);
-    let facing = |p: &Person| p.yaw.map(groupjoin_geometry::math::facing);
     let members: Vec<&Person> = group.iter().filter_map(find).collect();
     whole.iter().filter(|id| !group.contains(id)).filter_map(find).any(|o| {
-        let Some(fo) = facing(o) else { return false };
+        let Some(fo) = o.facing() else { return false };
         members
             .iter()
-            .any(|m| facing(m).is_some_and(|fm| fm.dot(&fo) < -0.5 && fo.dot(&(m.position - o.position)) > 0.0))
+            .any(|m| m.facing().is_some_and(|fm| fm.dot(&fo) < -0.5 && fo.dot(&(m.position - o.position)) > 0.0))
     })
 }
 
