@@ -129,13 +129,22 @@ pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Ve
 }
 
 /// The broad generator's training scenes (its in-distribution split): `count` grounding
-/// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1.
+/// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1, with a
+/// chance `long_tables` that a conversation around a table stands at a long one
+/// ([`groupjoin_sim::Variation::long_tables`]; 0 gives the scenes as they were).
 ///
 /// # Errors
 /// The simulator's.
-pub fn broad_training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Vec<Simulated>> {
-    let mut sims = grounding_scenes_with(&SimParams::broad_grounding(Split::InDistribution), seed, count, "ground_")?;
-    let params = SimParams::broad(Split::InDistribution);
+pub fn broad_training_scenes(count: usize, seed: u64, goal_scenes: usize, long_tables: f64) -> Result<Vec<Simulated>> {
+    let with_tables = |mut params: SimParams| {
+        if let Some(b) = params.breadth.as_mut() {
+            b.variation.long_tables = long_tables;
+        }
+        params
+    };
+    let grounding = with_tables(SimParams::broad_grounding(Split::InDistribution));
+    let mut sims = grounding_scenes_with(&grounding, seed, count, "ground_")?;
+    let params = with_tables(SimParams::broad(Split::InDistribution));
     for i in 0..goal_scenes {
         sims.push(detailed_at(1, i, "sim_", &params)?);
     }

@@ -110,14 +110,20 @@ fn number(word: &str) -> Option<usize> {
     NUMBERS.iter().find(|(w, _)| *w == word).map(|&(_, n)| n)
 }
 
+/// Every word the count rules look for.
+fn keywords() -> Vec<&'static str> {
+    NUMBERS.iter().map(|(w, _)| *w).chain(PEOPLE).chain(GROUPS).chain(["strong", "member"]).collect()
+}
+
 /// The number of people `instruction` says the group has, if it says so: a number
 /// before a word for people ("two people", "3 friends", "the two of them"), a
 /// "-person" compound ("the ten-person line"), a number after a group noun and "of"
 /// ("the line of six"), or "pair" / "duo" / "trio". Other numbers ("gate 2",
-/// "platform nine") are not counts.
+/// "platform nine") are not counts. Words of four letters or more are read through one
+/// typing slip ([`groupjoin_text::slips`]: "the eigt colleagues" states eight).
 pub fn stated_count(instruction: &str) -> Option<usize> {
     let lower = instruction.to_lowercase();
-    let words: Vec<&str> = lower.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).collect();
+    let words = groupjoin_text::slips::corrected_words(&lower, &keywords());
     for (i, w) in words.iter().enumerate() {
         let next = words.get(i + 1).copied().unwrap_or("");
         let after = words.get(i + 2).copied().unwrap_or("");
@@ -175,6 +181,14 @@ mod tests {
             ("Join the audience of nine.", Some(9)),
             ("Join the three who are talking.", Some(3)),
             ("The four chatting, please.", Some(4)),
+            // Typing slips in the number or the word after it, and real words that
+            // are not slips.
+            ("Join the eigt colleagues chatting.", Some(8)),
+            ("Join the fvie colleages chatting.", Some(5)),
+            ("Join the qieue of 14.", Some(14)),
+            ("Takke your place behind the elevne peoale in the queue.", Some(11)),
+            ("Join your friends chatting.", None),
+            ("Join the nice people chatting.", None),
         ];
         for (text, want) in cases {
             assert_eq!(stated_count(text), want, "{text}");

@@ -68,10 +68,13 @@ const TOPOLOGY_WORDS: [(Topology, &[&str]); 3] = [
     (Topology::Audience, &["audience", "watching", "spectators", "viewers", "crowd", "onlookers", "watch"]),
 ];
 
-/// The topology `instruction` names by one of its words, if exactly one is named.
+/// The topology `instruction` names by one of its words, if exactly one is named; words
+/// of four letters or more are read through one typing slip ([`groupjoin_text::slips`]:
+/// "the quueue").
 pub fn named_topology(instruction: &str) -> Option<Topology> {
     let lower = instruction.to_lowercase();
-    let words: Vec<&str> = lower.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).collect();
+    let keys: Vec<&str> = TOPOLOGY_WORDS.iter().flat_map(|(_, list)| list.iter().copied()).collect();
+    let words = groupjoin_text::slips::corrected_words(&lower, &keys);
     let named: Vec<Topology> =
         TOPOLOGY_WORDS.iter().filter(|(_, list)| words.iter().any(|w| list.contains(w))).map(|(t, _)| *t).collect();
     match named.as_slice() {
@@ -351,5 +354,8 @@ mod tests {
         assert_eq!(named_topology("Join the people chatting by the window"), Some(Topology::Conversation));
         assert_eq!(named_topology("Join the group by the stage."), None);
         assert_eq!(named_topology("Join the line watching the show"), None, "two named: neither");
+        assert_eq!(named_topology("Take yur place behind the 7 people in the quueue."), Some(Topology::Queue));
+        assert_eq!(named_topology("Join the onlokers."), Some(Topology::Audience));
+        assert_eq!(named_topology("Join the people by the lone tree."), None, "a real word is no slip");
     }
 }

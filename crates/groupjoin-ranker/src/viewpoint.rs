@@ -40,10 +40,12 @@ const RELATIVE_PHRASES: [&str; 18] = [
 
 /// Whether `instruction` refers to places relative to the robot's heading ("the queue on
 /// your left", "the people behind you", "the group in front"). A false match only keeps
-/// the robot's real heading, as before this check existed.
+/// the robot's real heading, as before this check existed. The side words are read
+/// through one typing slip ([`groupjoin_text::slips`]).
 pub fn is_egocentric(instruction: &str) -> bool {
     let lower = instruction.to_lowercase();
-    let words: Vec<&str> = lower.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).collect();
+    // Read through typing slips: "on your lfet" is still relative.
+    let words = groupjoin_text::slips::corrected_words(&lower, &SIDE_WORDS);
     if words.iter().any(|w| SIDE_WORDS.contains(w)) {
         return true;
     }
@@ -87,6 +89,8 @@ mod tests {
         assert!(!is_egocentric("Join the queue at the coffee stall."));
         assert!(!is_egocentric("Join the brightest group of leftovers")); // no whole word
         assert!(!is_egocentric("Join the nearest conversation."));
+        assert!(is_egocentric("Pick the chat on the lfet and join it."), "a slip");
+        assert!(!is_egocentric("Join the eight people chatting."), "a real word is no slip");
         assert!(!is_egocentric("Stand with the crowd in front of the stage."));
         assert!(!is_egocentric("Please line up behind the couple waiting at the kiosk."));
         assert!(is_egocentric("Join the people in front of you."));

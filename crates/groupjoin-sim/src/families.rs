@@ -151,11 +151,18 @@ pub struct Variation {
     pub min_spacing: f64,
     /// Most metres between neighbours in a queue.
     pub max_spacing: f64,
+    /// Chance that an [`Family::AroundTable`] conversation stands at a long rectangular
+    /// table, 1.2 to 2.8 m by 0.6 to 1.0 m, its members along any of its edges facing
+    /// the point of the table nearest their middle (default `0`, so that the generators' scenes stay as they
+    /// were; `groupjoin train ranker --long-tables` sets it). Not the held-out
+    /// [`Family::TableSides`], whose members line both long sides and face straight
+    /// across.
+    pub long_tables: f64,
 }
 
 impl Default for Variation {
     fn default() -> Self {
-        Self { phones: 0.3, min_spacing: 0.4, max_spacing: 1.6 }
+        Self { phones: 0.3, min_spacing: 0.4, max_spacing: 1.6, long_tables: 0.0 }
     }
 }
 
@@ -173,7 +180,7 @@ pub fn generate<R: Rng + ?Sized>(rng: &mut R, family: Family, members: usize, v:
     let n = members.clamp(*r.start(), *r.end());
     match family.topology() {
         Topology::Queue => queue(rng, family, n, v),
-        Topology::Conversation => conversation(rng, family, n),
+        Topology::Conversation => conversation(rng, family, n, v),
         Topology::Audience => audience(rng, family, n),
     }
 }
@@ -257,10 +264,14 @@ fn ring_of(angles: &[f64], radius: f64, joiner_slot: usize) -> (Vec<(Point2, f64
     (members, Pose2::new(jp.x, jp.y, heading_of(&(c - jp)).unwrap_or(angles[joiner_slot] + PI)))
 }
 
-fn conversation<R: Rng + ?Sized>(rng: &mut R, family: Family, members: usize) -> Formation {
+fn conversation<R: Rng + ?Sized>(rng: &mut R, family: Family, members: usize, v: &Variation) -> Formation {
     let slots = members + 1;
     let phase = rng.random_range(0.0..TAU);
+    // The chance is drawn only when it is set, so that the default leaves the random
+    // stream, and with it every scene, as it was.
+    let long_table = family == Family::AroundTable && v.long_tables > 0.0 && rng.random_bool(v.long_tables);
     let (members_out, joiner, landmark) = match family {
+        Family::AroundTable if long_table => around_long_table(rng, members, phase),
         Family::Circle | Family::Arc | Family::AroundTable => {
             let closed = family != Family::Arc;
             let span = if closed { TAU } else { rng.random_range(PI..1.5 * PI) };
@@ -323,6 +334,57 @@ fn pair<R: Rng + ?Sized>(rng: &mut R, tight: bool, phase: f64) -> (Vec<(Point2, 
     let jq = pose.transform_point(&joiner.position());
     let lm = landmark.iter().map(|p| pose.transform_point(p)).collect();
     (moved, Pose2::new(jq.x, jq.y, joiner.yaw + phase), lm)
+}
+
+/// People along the edges of a long rectangular table, a contiguous stretch of its
+/// perimeter 0.6 to 0.9 m apart (all the way round when they are many), each facing the
+/// point of the table nearest the group's middle (the joiner's place included) with a
+/// little noise; the joiner takes one of the places.
+fn around_long_table<R: Rng + ?Sized>(
+    rng: &mut R,
+    members: usize,
+    phase: f64,
+) -> (Vec<(Point2, f64)>, Pose2, Vec<Point2>) {
+    let slots = members + 1;
+    let (len, width) = (rng.random_range(1.2..2.8), rng.random_range(0.6..1.0));
+    let (a, b) = (len + 2.0 * rng.random_range(0.35..0.5), width + 2.0 * rng.random_range(0.35..0.5));
+    let perimeter = 2.0 * (a + b);
+    let pitch = rng.random_range(0.6..0.9f64).min(perimeter / slots as f64);
+    let start = rng.random_range(0.0..perimeter);
+    // A point `s` metres along the offset rectangle's edge, from its corner at (-a/2, -b/2).
+    let along = |s: f64| {
+        let s = s.rem_euclid(perimeter);
+        if s < a {
+            Point2::new(-a / 2.0 + s, -b / 2.0)
+        } else if s < a + b {
+            Point2::new(a / 2.0, -b / 2.0 + (s - a))
+        } else if s < 2.0 * a + b {
+            Point2::new(a / 2.0 - (s - a - b), b / 2.0)
+        } else {
+            Point2::new(-a / 2.0, b / 2.0 - (s - 2.0 * a - b))
+        }
+    };
+    let places: Vec<Point2> =
+        (0..slots).map(|i| along(start + pitch * (i as f64 + rng.random_range(-0.1..0.1)))).collect();
+    // The group's o-space lies over the table: the point of the table nearest the
+    // places' middle (the middle itself when they sit all round).
+    let middle = Point2::from(places.iter().map(|p| p.coords).sum::<Vector2>() / slots as f64);
+    let o = Point2::new(middle.x.clamp(-len / 2.0, len / 2.0), middle.y.clamp(-width / 2.0, width / 2.0));
+    let joiner_slot = rng.random_range(0..slots);
+    let face = |p: &Point2| heading_of(&(o - p)).unwrap_or(0.0);
+    let kept: Vec<(Point2, f64)> = places
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != joiner_slot)
+        .map(|(_, p)| (*p, face(p) + rng.random_range(-0.15..0.15)))
+        .collect();
+    let pose = Pose2::new(0.0, 0.0, phase);
+    let moved = kept.iter().map(|(p, y)| (pose.transform_point(p), y + phase)).collect();
+    let jp = places[joiner_slot];
+    let c = centroid(&kept);
+    let jq = pose.transform_point(&jp);
+    let joiner = Pose2::new(jq.x, jq.y, heading_of(&(c - jp)).unwrap_or(0.0) + phase);
+    (moved, joiner, rect(Point2::origin(), len, width, phase))
 }
 
 /// People on both long sides of a rectangular table, facing across it; the joiner takes
@@ -468,6 +530,37 @@ mod tests {
                 assert!(f.members.iter().all(|m| m.0.x.is_finite() && m.1.is_finite()));
             }
         }
+    }
+
+    #[test]
+    fn long_tables_seat_their_people_around_the_table_and_leave_the_default_alone() {
+        let long = Variation { long_tables: 1.0, ..Variation::default() };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..50 {
+            let n = random_size(&mut rng, Family::AroundTable);
+            let f = generate(&mut rng, Family::AroundTable, n, &long);
+            let (lo, hi) = f.landmark.iter().fold((f64::MAX, 0.0f64), |(lo, hi), p| {
+                let d = (p - f.landmark[0]).norm();
+                (if d > 0.0 { lo.min(d) } else { lo }, hi.max(d))
+            });
+            // A long table: its longer edge at least 1.2 m, its diagonal at most 3 m.
+            assert!(lo >= 0.6 - 1e-9 && hi <= 3.0, "edges {lo:.2} and diagonal {hi:.2}");
+            let centre = Point2::from(f.landmark.iter().map(|p| p.coords).sum::<Vector2>() / 4.0);
+            for (i, (p, yaw)) in f.members.iter().enumerate() {
+                // Outside the table, and no one on anyone's toes.
+                assert!((p - centre).norm() >= 0.6, "member {i} stands on the table");
+                assert!(f.members.iter().skip(i + 1).all(|(q, _)| (p - q).norm() > 0.4), "member {i} is crowded");
+                // Facing a point over the table: towards its side of them.
+                let to_table = heading_of(&(centre - p)).unwrap_or(0.0);
+                assert!(groupjoin_geometry::math::normalize_angle(yaw - to_table).abs() < FRAC_PI_2, "member {i}");
+            }
+        }
+        // The option changes what the same seed draws.
+        let draw = |v: &Variation| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            generate(&mut rng, Family::AroundTable, 5, v).members
+        };
+        assert_ne!(draw(&Variation::default()), draw(&long));
     }
 
     #[test]

@@ -311,6 +311,7 @@ impl SimParams {
                 ("breadth.typos", b.typos),
                 ("breadth.random_heading", b.random_heading),
                 ("breadth.variation.phones", b.variation.phones),
+                ("breadth.variation.long_tables", b.variation.long_tables),
             ];
             if let Some((name, _)) = chances.iter().find(|(_, p)| !(0.0..=1.0).contains(p)) {
                 return bad(name, "must be a chance in [0, 1]");

@@ -31,6 +31,7 @@
 
 mod cache;
 pub mod colours;
+pub mod slips;
 
 use std::path::{Path, PathBuf};
 
