@@ -72,8 +72,18 @@ const TOPOLOGY_WORDS: [(Topology, &[&str]); 3] = [
 /// of four letters or more are read through one typing slip ([`groupjoin_text::slips`]:
 /// "the quueue").
 pub fn named_topology(instruction: &str) -> Option<Topology> {
+    named_topology_read(instruction, true)
+}
+
+/// [`named_topology`], its words read through slips or only as typed. The evidence
+/// reads them as typed: the shipped "no group fits" model was fitted on that reading,
+/// and its weight on "a topology is named" (a trait of the scenes it was fitted on,
+/// whose absent targets were all named by landmark, topology or errand) would call more
+/// present groups absent if slips added to what it counts.
+fn named_topology_read(instruction: &str, slips: bool) -> Option<Topology> {
     let lower = instruction.to_lowercase();
-    let keys: Vec<&str> = TOPOLOGY_WORDS.iter().flat_map(|(_, list)| list.iter().copied()).collect();
+    let keys: Vec<&str> =
+        if slips { TOPOLOGY_WORDS.iter().flat_map(|(_, list)| list.iter().copied()).collect() } else { Vec::new() };
     let words = groupjoin_text::slips::corrected_words(&lower, &keys);
     let named: Vec<Topology> =
         TOPOLOGY_WORDS.iter().filter(|(_, list)| words.iter().any(|w| list.contains(w))).map(|(t, _)| *t).collect();
@@ -159,7 +169,7 @@ pub struct Evidence {
     /// 4. 2 x 3; 5. how much farther the named landmark is than the candidate's nearest
     ///    landmark, / 10 m (0 when it stands at the named one);
     /// 6. the named landmark's cosine margin over the next label;
-    /// 7. 1 when the instruction names a topology by a word;
+    /// 7. 1 when the instruction names a topology by a word (as typed: no slips);
     /// 8. the topology head's probability of that topology (it reads the text too);
     /// 9. to 11. the candidate's [`shape_scores`] for the named topology, in the slot
     ///    of that topology (the others 0);
@@ -202,7 +212,7 @@ impl Evidence {
         let (similarity, to_named, sim_margin) = sims.first().map_or((0.0, 0.0, 0.0), |&(s, l)| {
             (s.max(0.0), distance(l), sims.get(1).map_or(s.max(0.0), |(t, _)| s - t))
         });
-        let topology = named_topology(instruction);
+        let topology = named_topology_read(instruction, false);
         let agreement = topology.map_or(0.0, |t| f64::from(topology_probs[t.index()]));
         let mut features = [0.0; EVIDENCE_FEATURES];
         features[..9].copy_from_slice(&[
@@ -357,5 +367,8 @@ mod tests {
         assert_eq!(named_topology("Take yur place behind the 7 people in the quueue."), Some(Topology::Queue));
         assert_eq!(named_topology("Join the onlokers."), Some(Topology::Audience));
         assert_eq!(named_topology("Join the people by the lone tree."), None, "a real word is no slip");
+        // The evidence reads the words as typed, as its model was fitted.
+        let evidence = |text: &str| Evidence::new(&[0.5], &[], &[0.3; 3], text, &[1.0, 0.0], &[]).features[7];
+        assert_eq!((evidence("Join the queue."), evidence("Join the quueue.")), (1.0, 0.0));
     }
 }
