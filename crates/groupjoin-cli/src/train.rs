@@ -192,8 +192,9 @@ pub(crate) struct TrainRankerArgs {
     #[arg(long, default_value_t = 18.0)]
     crowd_radius: f64,
     /// With --broad, the chance that a conversation around a table stands at a long
-    /// rectangular one, its members along any edge facing the group's middle
-    /// (`groupjoin_sim::Variation::long_tables`; not the held-out table sides).
+    /// rectangular one, its members along any edge facing the point of the table
+    /// nearest their middle (`groupjoin_sim::Variation::long_tables`; not the held-out
+    /// table sides).
     #[arg(long, default_value_t = 0.0)]
     long_tables: f64,
     #[command(flatten)]

@@ -153,10 +153,10 @@ pub struct Variation {
     pub max_spacing: f64,
     /// Chance that an [`Family::AroundTable`] conversation stands at a long rectangular
     /// table, 1.2 to 2.8 m by 0.6 to 1.0 m, its members along any of its edges facing
-    /// the point of the table nearest their middle (default `0`, so that the generators' scenes stay as they
-    /// were; `groupjoin train ranker --long-tables` sets it). Not the held-out
-    /// [`Family::TableSides`], whose members line both long sides and face straight
-    /// across.
+    /// the point of the table nearest their middle (default `0`, so that the
+    /// generators' scenes stay as they were; `groupjoin train ranker --long-tables`
+    /// sets it). Not the held-out [`Family::TableSides`], whose members line both long
+    /// sides and face straight across.
     pub long_tables: f64,
 }
 
@@ -533,7 +533,7 @@ mod tests {
     }
 
     #[test]
-    fn long_tables_seat_their_people_around_the_table_and_leave_the_default_alone() {
+    fn long_tables_seat_their_people_around_the_table_facing_over_it() {
         let long = Variation { long_tables: 1.0, ..Variation::default() };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         for _ in 0..50 {
@@ -543,7 +543,7 @@ mod tests {
                 let d = (p - f.landmark[0]).norm();
                 (if d > 0.0 { lo.min(d) } else { lo }, hi.max(d))
             });
-            // A long table: its longer edge at least 1.2 m, its diagonal at most 3 m.
+            // Its shorter edge at least 0.6 m, its diagonal at most 3 m.
             assert!(lo >= 0.6 - 1e-9 && hi <= 3.0, "edges {lo:.2} and diagonal {hi:.2}");
             let centre = Point2::from(f.landmark.iter().map(|p| p.coords).sum::<Vector2>() / 4.0);
             for (i, (p, yaw)) in f.members.iter().enumerate() {
