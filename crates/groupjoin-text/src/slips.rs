@@ -1,5 +1,5 @@
 //! Keywords read through one typing slip. The rules that read hard facts from an
-//! instruction by its words (a count: "the eigt colleagues"; a topology: "the qeueu")
+//! instruction by its words (a count: "the eigt colleagues"; a topology: "the quueue")
 //! would otherwise drop the fact whenever one of its words is mistyped, while the
 //! sentence embedding shrugs the slip off. A slip is what a typist makes: two letters
 //! swapped, one dropped, doubled or replaced (an optimal-string-alignment distance of
