@@ -329,11 +329,17 @@ fn pair<R: Rng + ?Sized>(rng: &mut R, tight: bool, phase: f64) -> (Vec<(Point2, 
     let c = centroid(&members);
     let joiner = Pose2::new(jp.x, jp.y, heading_of(&(c - jp)).unwrap_or(0.0));
     let landmark = fixture_beside(rng, d, &joiner);
+    let (moved, joiner) = turned(phase, &members, &joiner);
+    let pose = Pose2::new(0.0, 0.0, phase);
+    (moved, joiner, landmark.iter().map(|p| pose.transform_point(p)).collect())
+}
+
+/// `members` and `joiner`, laid out facing +x, turned by `phase` about the origin.
+fn turned(phase: f64, members: &[(Point2, f64)], joiner: &Pose2) -> (Vec<(Point2, f64)>, Pose2) {
     let pose = Pose2::new(0.0, 0.0, phase);
     let moved = members.iter().map(|(p, y)| (pose.transform_point(p), y + phase)).collect();
     let jq = pose.transform_point(&joiner.position());
-    let lm = landmark.iter().map(|p| pose.transform_point(p)).collect();
-    (moved, Pose2::new(jq.x, jq.y, joiner.yaw + phase), lm)
+    (moved, Pose2::new(jq.x, jq.y, joiner.yaw + phase))
 }
 
 /// People along the edges of a long rectangular table, a contiguous stretch of its
@@ -378,12 +384,9 @@ fn around_long_table<R: Rng + ?Sized>(
         .filter(|(i, _)| *i != joiner_slot)
         .map(|(_, p)| (*p, face(p) + rng.random_range(-0.15..0.15)))
         .collect();
-    let pose = Pose2::new(0.0, 0.0, phase);
-    let moved = kept.iter().map(|(p, y)| (pose.transform_point(p), y + phase)).collect();
     let jp = places[joiner_slot];
-    let c = centroid(&kept);
-    let jq = pose.transform_point(&jp);
-    let joiner = Pose2::new(jq.x, jq.y, heading_of(&(c - jp)).unwrap_or(0.0) + phase);
+    let joiner = Pose2::new(jp.x, jp.y, heading_of(&(centroid(&kept) - jp)).unwrap_or(0.0));
+    let (moved, joiner) = turned(phase, &kept, &joiner);
     (moved, joiner, rect(Point2::origin(), len, width, phase))
 }
 
@@ -409,11 +412,8 @@ fn table_sides<R: Rng + ?Sized>(rng: &mut R, members: usize, phase: f64) -> (Vec
     let c = centroid(&kept);
     let jp = places[joiner_slot].0;
     let joiner = Pose2::new(jp.x, jp.y, heading_of(&(c - jp)).unwrap_or(0.0));
-    let pose = Pose2::new(0.0, 0.0, phase);
-    let moved = kept.iter().map(|(p, y)| (pose.transform_point(p), y + phase)).collect();
-    let jq = pose.transform_point(&joiner.position());
-    let landmark = rect(Point2::origin(), len, width, phase);
-    (moved, Pose2::new(jq.x, jq.y, joiner.yaw + phase), landmark)
+    let (moved, joiner) = turned(phase, &kept, &joiner);
+    (moved, joiner, rect(Point2::origin(), len, width, phase))
 }
 
 fn audience<R: Rng + ?Sized>(rng: &mut R, family: Family, members: usize) -> Formation {

@@ -134,9 +134,7 @@ impl ColourLexicon {
             }
         }
         w.iter().enumerate().filter(|(_, word)| word.chars().count() >= 5).find_map(|(i, word)| {
-            // One slip changes the length by at most one: most names need no comparison.
-            let near = |name: &String| name.len().abs_diff(word.len()) <= 1 && strsim::osa_distance(word, name) == 1;
-            let (name, rgb) = self.single.iter().find(|(name, _)| near(name))?;
+            let (name, rgb) = self.single.iter().find(|(name, _)| crate::slips::one_edit(word, name))?;
             Some(NamedColour { name: name.clone(), rgb: *rgb, words: (i, i + 1) })
         })
     }

@@ -240,9 +240,15 @@ const REAL_WORDS: [&str; 215] = [
 pub fn one_slip(word: &str, keyword: &str) -> bool {
     word.len() >= MIN_LETTERS
         && keyword.len() >= MIN_LETTERS
-        && word.len().abs_diff(keyword.len()) <= 1
         && !is_real_word_near_keyword(word)
-        && strsim::osa_distance(word, keyword) == 1
+        && one_edit(word, keyword)
+}
+
+/// Whether `word` and `target` are exactly one typing slip apart, with no guard: the
+/// comparison [`one_slip`] and the colour table's typo match share.
+pub fn one_edit(word: &str, target: &str) -> bool {
+    // One slip changes the length by at most one: most pairs need no comparison.
+    word.len().abs_diff(target.len()) <= 1 && strsim::osa_distance(word, target) == 1
 }
 
 fn is_real_word_near_keyword(word: &str) -> bool {
