@@ -83,8 +83,9 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     text: Option<PathBuf>,
     /// Fine-tune: start from this model directory's weights (its model.safetensors, the
-    /// same names and shapes; variables it lacks keep the seeded initialisation) rather
-    /// than from a random initialisation.
+    /// same names and shapes; variables it lacks keep the seeded initialisation, and a
+    /// layer it holds with fewer input channels is widened with zeros) rather than from a
+    /// random initialisation.
     #[arg(long)]
     pub(crate) init: Option<PathBuf>,
 }

@@ -86,7 +86,7 @@ fn distance_to(seed: &[bool], size: usize) -> Vec<f32> {
 /// [`crate::DataError::Social`] when the rules of `ctx` cannot be built.
 pub fn goal_sample(ctx: &JoinContext, text: Vec<f32>, cfg: &Config) -> Result<Sample> {
     let judge = Judge::new(ctx)?;
-    let features = Features::new(&GoalInput::from_context(ctx, &text), cfg.half, cfg.size, cfg.max_people);
+    let features = Features::for_model(&GoalInput::from_context(ctx, &text), cfg);
     let (size, n) = (cfg.size, cfg.size * cfg.size);
     let mut valid = vec![false; n];
     let mut heading = vec![0.0f64; n];
@@ -178,7 +178,7 @@ impl GoalValidation {
         for s in scenes {
             let ctx = s.join_context()?;
             let text = embeddings[&s.instruction].clone();
-            let f = Features::new(&GoalInput::from_context(&ctx, &text), cfg.half, cfg.size, cfg.max_people);
+            let f = Features::for_model(&GoalInput::from_context(&ctx, &text), cfg);
             cases.push((s.judge()?, f, text));
         }
         Ok(Self { cases })

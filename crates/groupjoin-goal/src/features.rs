@@ -17,12 +17,20 @@
 //! 10. local attention: `cos` of the angle between the nearest member's facing and the
 //!     direction from that member to the cell (-1 right behind them), 0 when unknown;
 //! 11. and 12. the unit direction from the nearest member to *their* nearest fellow
-//!     member, in the frame (0 for a group of one).
+//!     member, in the frame (0 for a group of one);
+//! 13. the distance to the tail of a queue given in line order ([`GoalInput::in_line`]),
+//!     metres / 3, clamped to 1; 1 everywhere for any other group.
 //!
 //! Channels 10 to 12 came with the broad simulator's snaking and L-shaped queues: what
 //! is behind a queue's tail, and which way its line runs there, are local, and the
-//! group-wide channels 5 to 7 describe the line's overall direction instead. A model
-//! reads the first `Config::channels` of them (10 for weights trained before).
+//! group-wide channels 5 to 7 describe the line's overall direction instead. Channel 13
+//! came with the held-out snaking queues, with the tail frame (`Config::tail_frame`):
+//! where a line doubles back, which member is the tail is not local either (the decoder
+//! put its poses behind the member before the tail, in the next lane), and the line
+//! order that says it had reached the decoder only as directions. The channel alone,
+//! in the group's frame, did not move those queues after an epoch; the frame did (see
+//! the crate README). A model reads the first `Config::channels` of them (10 or 13 for
+//! weights trained before).
 //!
 //! Metric distances are given directly because the rules that make a spot joinable are
 //! metric (0.5 to 1.2 m), while the map itself is in units of the global scale.
@@ -34,7 +42,7 @@ use groupjoin_social::group::nearest_fellows;
 use crate::frame::MapFrame;
 
 /// Number of raster channels computed.
-pub const CHANNELS: usize = 13;
+pub const CHANNELS: usize = 14;
 /// Number of raster channels before the local ones (10 to 12) were added.
 pub const LEGACY_CHANNELS: usize = 10;
 /// The raster channel that marks blocked cells (the free-space mask of the output).
@@ -132,10 +140,26 @@ pub struct Features {
 }
 
 impl Features {
-    /// Builds the features of `input` on a `size x size` map spanning `[-half, half]^2`,
-    /// keeping the members and the `max_people - members` nearest others as tokens.
+    /// Builds the features of `input` on a `size x size` map spanning `[-half, half]^2`
+    /// in the group's frame ([`crate::frame::of_group`]), keeping the members and the
+    /// `max_people - members` nearest others as tokens.
     pub fn new(input: &GoalInput<'_>, half: f64, size: usize, max_people: usize) -> Self {
-        let frame = crate::frame::of_group(input.members, half, size);
+        Self::in_frame(input, crate::frame::of_group(input.members, half, size), max_people)
+    }
+
+    /// The features of `input` as a model of configuration `cfg` reads them: its map,
+    /// tokens and frame (a queue in line order in its tail's frame with
+    /// `Config::tail_frame`).
+    pub fn for_model(input: &GoalInput<'_>, cfg: &crate::Config) -> Self {
+        let frame = if cfg.tail_frame && input.in_line {
+            crate::frame::of_queue_tail(input.members, cfg.half, cfg.size)
+        } else {
+            crate::frame::of_group(input.members, cfg.half, cfg.size)
+        };
+        Self::in_frame(input, frame, cfg.max_people)
+    }
+
+    fn in_frame(input: &GoalInput<'_>, frame: MapFrame, max_people: usize) -> Self {
         let raster = raster(input, &frame);
         let (people, membership, mask) = tokens(input, &frame, max_people);
         Self { frame, raster, people, membership, mask, log_scale: frame.scale.ln() as f32 }
@@ -171,6 +195,7 @@ fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
             })
         })
         .collect();
+    let tail = input.members.last().filter(|_| input.in_line).map(|m| m.position);
     let size = frame.size;
     for iy in 0..size {
         for ix in 0..size {
@@ -203,6 +228,7 @@ fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
                 .map_or(0.0, |(f, d)| f.dot(&d));
             let (fellow_x, fellow_y) = fellow.get(nearest).copied().unwrap_or_default();
             let local = frame.to_local(&p);
+            let to_tail = tail.map_or(1.0, |t| ((t - p).norm() / 3.0).min(1.0));
             let values = [
                 (-dm * dm / sigma2).exp(),
                 (-db * db / sigma2).exp(),
@@ -217,6 +243,7 @@ fn raster(input: &GoalInput<'_>, frame: &MapFrame) -> Vec<f32> {
                 local_attention,
                 fellow_x,
                 fellow_y,
+                to_tail,
             ];
             for (c, v) in values.into_iter().enumerate() {
                 raster[c * n + i] = v as f32;
@@ -335,5 +362,42 @@ mod tests {
         // Without the order, the nearest fellow: the one in the next row.
         let ((x, y), _, beside) = along(false);
         assert!((x - beside.x).abs() < 1e-3 && (y - beside.y).abs() < 1e-3, "{x} {y} {beside:?}");
+    }
+
+    #[test]
+    fn in_line_the_tail_channel_measures_from_the_last_member() {
+        // The same doubled-back line: the tail (-1.4, -0.6) stands 0.6 m from a member of
+        // the first lane, and only the line order says which of the two is the tail.
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let spots = [(0.0, 0.0, 0.0), (-0.7, 0.0, 0.0), (-1.4, 0.0, 0.0), (-2.1, -0.6, FRAC_PI_2), (-1.4, -0.6, PI)];
+        let members = people_at(&spots);
+        let text = vec![0.0f32; 4];
+        let at = |in_line: bool, x: f64, y: f64| {
+            let input = GoalInput { in_line, ..GoalInput::new(&members, &[], &[], 0.3, &text) };
+            f64::from(channel(&Features::new(&input, 3.0, 48, 32), 13, Point2::new(x, y)))
+        };
+        assert!((at(true, -0.6, -0.6) - 0.8 / 3.0).abs() < 0.05, "{}", at(true, -0.6, -0.6));
+        // Behind the first lane's member beside it, 1.4 m from the tail.
+        assert!((at(true, -1.4, 0.8) - 1.4 / 3.0).abs() < 0.05, "{}", at(true, -1.4, 0.8));
+        assert_eq!(at(false, -0.6, -0.6), 1.0, "no line order: no tail");
+    }
+
+    #[test]
+    fn a_model_with_the_tail_frame_sees_a_queue_in_line_from_its_tail() {
+        let spots = [(2.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, -0.8, 1.57), (0.0, -1.6, 1.57)];
+        let members = people_at(&spots);
+        let text = vec![0.0f32; 4];
+        let yaw = |tail_frame: bool, in_line: bool| {
+            let cfg = crate::Config { tail_frame, ..crate::Config::default() };
+            let input = GoalInput { in_line, ..GoalInput::new(&members, &[], &[], 0.3, &text) };
+            Features::for_model(&input, &cfg).frame.pose.yaw
+        };
+        let group = Features::new(&GoalInput::new(&members, &[], &[], 0.3, &text), 3.0, 48, 32).frame.pose.yaw;
+        assert!((yaw(true, true) - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+        assert_eq!(yaw(false, true), group);
+        assert_eq!(yaw(true, false), group, "not in line order: no tail to look from");
+        // Weights written before the field keep the group's frame.
+        let old: crate::Config = serde_json::from_str("{\"channels\": 13}").expect("config");
+        assert!(!old.tail_frame && crate::Config::default().tail_frame);
     }
 }

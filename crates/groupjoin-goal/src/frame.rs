@@ -6,6 +6,12 @@
 //! cancel out (a closed circle): the canonical group frame,
 //! [`groupjoin_social::group::group_pose`]. Lengths are in units of the global scale `s`
 //! = the members' mean distance from the centroid, at least [`MIN_SCALE`].
+//!
+//! A model trained with `Config::tail_frame` turns a queue given in line order
+//! ([`of_queue_tail`]) so that x runs from its tail to the one ahead of it instead: where
+//! a joiner goes and which way it faces are then the same for a straight, curved,
+//! L-shaped or doubled-back line, while the mean facing of a line that turns describes
+//! none of its parts.
 
 use groupjoin_geometry::Person;
 pub use groupjoin_geometry::map_frame::MapFrame;
@@ -22,6 +28,19 @@ pub fn of_group(members: &[Person], half: f64, size: usize) -> MapFrame {
     MapFrame { pose, scale: spread.max(MIN_SCALE), half, size }
 }
 
+/// The map frame of a queue in line order, head first: [`of_group`]'s origin and scale,
+/// x from the tail towards the member ahead of it. A queue of one keeps [`of_group`]'s
+/// frame, as does a tail standing on the one ahead.
+pub fn of_queue_tail(members: &[Person], half: f64, size: usize) -> MapFrame {
+    let mut frame = of_group(members, half, size);
+    if let [.., ahead, tail] = members
+        && let Some(yaw) = groupjoin_geometry::math::heading_of(&(ahead.position - tail.position))
+    {
+        frame.pose.yaw = yaw;
+    }
+    frame
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -35,5 +54,18 @@ mod tests {
         assert!((f.pose.yaw - 1.57).abs() < 1e-9);
         assert_eq!(f.scale, MIN_SCALE);
         assert!((f.continuous_to_world(32.0, 32.0) - Point2::new(2.0, 0.5)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_queue_frame_looks_from_the_tail_to_the_one_ahead() {
+        // A line facing +x that turns: the tail at (0, -1.6) stands behind (0, -0.8).
+        let line = [(2.0, 0.0), (1.0, 0.0), (0.0, 0.0), (0.0, -0.8), (0.0, -1.6)];
+        let members: Vec<Person> =
+            line.iter().enumerate().map(|(i, &(x, y))| Person::new(i as u32, Point2::new(x, y), Some(0.0))).collect();
+        let (tail, group) = (of_queue_tail(&members, 3.0, 48), of_group(&members, 3.0, 48));
+        assert!((tail.pose.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{}", tail.pose.yaw);
+        assert!(group.pose.yaw.abs() < 1e-9);
+        assert_eq!((tail.pose.x, tail.pose.y, tail.scale), (group.pose.x, group.pose.y, group.scale));
+        assert_eq!(of_queue_tail(&members[..1], 3.0, 48), of_group(&members[..1], 3.0, 48));
     }
 }

@@ -198,8 +198,7 @@ impl GoalModel {
         if input.text.len() != self.config().text_dim {
             return Err(GoalError::TextWidth { expected: self.config().text_dim, found: input.text.len() });
         }
-        let c = self.config();
-        Ok(Features::new(input, c.half, c.size, c.max_people))
+        Ok(Features::for_model(input, self.config()))
     }
 
     /// The energy map of one query.

@@ -68,7 +68,7 @@ pub struct Config {
     /// Width of the global scale's encoding (default: `16`).
     #[serde(default = "default_scale_dim")]
     pub scale_dim: usize,
-    /// Raster channels read, the first of [`crate::features::CHANNELS`] (default: `13`;
+    /// Raster channels read, the first of [`crate::features::CHANNELS`] (default: `14`;
     /// `10`, [`crate::features::LEGACY_CHANNELS`], when a `config.json` leaves it out, as
     /// those written before the local channels did).
     #[serde(default = "legacy_channels")]
@@ -76,6 +76,11 @@ pub struct Config {
     /// Channels at the bottleneck, `size / 8` cells a side (default: `64`).
     #[serde(default = "default_bottleneck")]
     pub bottleneck: usize,
+    /// Whether a queue given in line order is seen in its tail's frame
+    /// ([`crate::frame::of_queue_tail`]) rather than the group's (default: `true`;
+    /// `false` when a `config.json` leaves it out, as those written before it did).
+    #[serde(default)]
+    pub tail_frame: bool,
 }
 
 fn default_size() -> usize {
@@ -126,6 +131,7 @@ impl Default for Config {
             scale_dim: default_scale_dim(),
             bottleneck: default_bottleneck(),
             channels: CHANNELS,
+            tail_frame: true,
         }
     }
 }

@@ -18,7 +18,7 @@ fn every_variable_gets_a_gradient() {
     let obstacles = [Obstacle::circle(Point2::new(-1.0, 1.0), 0.3).unwrap()];
     let text: Vec<f32> = (0..384).map(|i| (i as f32 * 0.37).sin() * 0.05).collect();
     let input = GoalInput::new(&members, &others, &obstacles, 0.3, &text);
-    let f = Features::new(&input, cfg.half, cfg.size, cfg.max_people);
+    let f = Features::for_model(&input, &cfg);
     let x = batch(&[&f, &f], &[&text, &text], &Device::Cpu).unwrap();
     let n = cfg.size * cfg.size;
     let target = Tensor::from_vec(

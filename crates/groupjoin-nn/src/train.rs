@@ -140,6 +140,11 @@ pub fn reseed(varmap: &VarMap, seed: u64, rules: ReseedRules<'_>) -> Result<()> 
 /// it does not hold, which keep their initialisation: a model grown from an older one
 /// (a new head, say) starts from the older one's weights wherever the names agree.
 ///
+/// A stored variable with fewer input channels (dimension 1, all others equal: a first
+/// convolution or linear layer before new input channels were added) is widened with
+/// zeros, so the grown model computes what the older one did until training moves the
+/// new weights; its name is not returned.
+///
 /// # Errors
 /// [`NnError::Weights`] for a file that cannot be read, holds none of the variables, or
 /// holds one with another shape (another configuration).
@@ -152,6 +157,13 @@ pub fn load_matching(varmap: &VarMap, file: &Path) -> Result<Vec<String>> {
     for (name, var) in data.iter() {
         match stored.get(name) {
             Some(t) if t.shape() == var.shape() => var.set(t).map_err(weights_error)?,
+            Some(t) if fewer_inputs(t.dims(), var.dims()) => {
+                let missing = var.dim(1).map_err(weights_error)? - t.dim(1).map_err(weights_error)?;
+                let mut pad = t.dims().to_vec();
+                pad[1] = missing;
+                let zeros = Tensor::zeros(pad, t.dtype(), t.device()).map_err(weights_error)?;
+                var.set(&Tensor::cat(&[t, &zeros], 1).map_err(weights_error)?).map_err(weights_error)?;
+            }
             Some(t) => {
                 return Err(weights_error(candle_core::Error::Msg(format!(
                     "{name}: stored shape {:?}, the model's {:?}",
@@ -167,6 +179,14 @@ pub fn load_matching(varmap: &VarMap, file: &Path) -> Result<Vec<String>> {
     }
     fresh.sort();
     Ok(fresh)
+}
+
+/// Whether `stored` differs from `wanted` only by fewer entries along dimension 1.
+fn fewer_inputs(stored: &[usize], wanted: &[usize]) -> bool {
+    stored.len() == wanted.len()
+        && stored.len() >= 2
+        && stored[1] < wanted[1]
+        && stored.iter().zip(wanted).enumerate().all(|(i, (a, b))| i == 1 || a == b)
 }
 
 /// Loads the newest `epoch_N.safetensors` (N up to `opts.epochs`) into `varmap`; returns
@@ -382,5 +402,24 @@ mod tests {
         assert_eq!(log.lines().count(), 3);
         assert!(log.contains("\"square\""));
         assert!(run(&mut varmap).is_empty(), "a finished run resumes at its end");
+    }
+
+    #[test]
+    fn an_older_layer_with_fewer_inputs_is_widened_with_zeros() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = dir.path().join("old.safetensors");
+        let old = Tensor::from_vec(vec![1.0f32, 2.0, 3.0, 4.0], (2, 2), &crate::device()).expect("tensor");
+        candle_core::safetensors::save(&std::collections::HashMap::from([("w".to_string(), old)]), &file)
+            .expect("save");
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &crate::device());
+        let w = vb.get_with_hints((2, 3), "w", Init::Const(9.0)).expect("var");
+        assert!(load_matching(&varmap, &file).expect("load").is_empty());
+        assert_eq!(w.to_vec2::<f32>().expect("vec"), vec![vec![1.0, 2.0, 0.0], vec![3.0, 4.0, 0.0]]);
+        let narrower = VarMap::new();
+        VarBuilder::from_varmap(&narrower, DType::F32, &crate::device())
+            .get_with_hints((2, 1), "w", Init::Const(0.0))
+            .expect("var");
+        assert!(load_matching(&narrower, &file).is_err(), "more stored inputs than the model has is another model");
     }
 }
