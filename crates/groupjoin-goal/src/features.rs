@@ -142,7 +142,9 @@ pub struct Features {
 impl Features {
     /// Builds the features of `input` on a `size x size` map spanning `[-half, half]^2`
     /// in the group's frame ([`crate::frame::of_group`]), keeping the members and the
-    /// `max_people - members` nearest others as tokens.
+    /// `max_people - members` nearest others as tokens. For a model's own view of a query
+    /// (a queue in line order in its tail's frame, when the model was trained so), use
+    /// [`Features::for_model`] or [`crate::GoalModel::features`].
     pub fn new(input: &GoalInput<'_>, half: f64, size: usize, max_people: usize) -> Self {
         Self::in_frame(input, crate::frame::of_group(input.members, half, size), max_people)
     }
