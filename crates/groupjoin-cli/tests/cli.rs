@@ -121,9 +121,12 @@ fn join_with_the_trained_model_writes_modes_samples_and_a_picture() {
     let energies: Vec<f64> = poses.iter().map(|p| p["energy"].as_f64().unwrap()).collect();
     assert!(energies.windows(2).all(|w| w[0] <= w[1]), "modes come lowest energy first: {energies:?}");
     // The queue's tail (person 3) is at about (4.6, -0.92) and the queue runs along +y:
-    // the best pose is behind it, facing up the queue.
+    // the best pose is behind it, 0.5 to 1.2 m away and within 45 degrees of the line's
+    // axis (the rules allow 60).
     let best = &poses[0];
-    assert!(best["y"].as_f64().unwrap() < -1.3 && (best["x"].as_f64().unwrap() - 4.6).abs() < 0.4, "{best}");
+    let (dx, dy) = (best["x"].as_f64().unwrap() - 4.6, best["y"].as_f64().unwrap() + 0.92);
+    let off_axis = dx.atan2(-dy).abs().to_degrees();
+    assert!((0.5..=1.2).contains(&dx.hypot(dy)) && dy < 0.0 && off_axis < 45.0, "{best}: {off_axis:.0} degrees off");
     assert!(dir.path().join("queue_coffee_rgbd.model.png").is_file());
     let svg = std::fs::read_to_string(dir.path().join("queue_coffee_rgbd.model.svg")).unwrap();
     assert!(
