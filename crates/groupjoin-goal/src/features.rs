@@ -153,10 +153,10 @@ impl Features {
     /// tokens and frame (a queue in line order in its tail's frame with
     /// `Config::tail_frame`).
     pub fn for_model(input: &GoalInput<'_>, cfg: &crate::Config) -> Self {
-        let frame = if cfg.tail_frame && input.in_line {
-            crate::frame::of_queue_tail(input.members, cfg.half, cfg.size)
-        } else {
-            crate::frame::of_group(input.members, cfg.half, cfg.size)
+        let frame = match (cfg.tail_frame && input.in_line, cfg.tail_origin) {
+            (true, true) => crate::frame::of_queue_at_tail(input.members, cfg.half, cfg.size),
+            (true, false) => crate::frame::of_queue_tail(input.members, cfg.half, cfg.size),
+            (false, _) => crate::frame::of_group(input.members, cfg.half, cfg.size),
         };
         Self::in_frame(input, frame, cfg.max_people)
     }
@@ -401,5 +401,14 @@ mod tests {
         // Weights written before the field keep the group's frame.
         let old: crate::Config = serde_json::from_str("{\"channels\": 13}").expect("config");
         assert!(!old.tail_frame && crate::Config::default().tail_frame);
+        let origin = |tail_origin: bool| {
+            let cfg = crate::Config { tail_origin, ..crate::Config::default() };
+            let input = GoalInput { in_line: true, ..GoalInput::new(&members, &[], &[], 0.3, &text) };
+            Features::for_model(&input, &cfg).frame.pose.position()
+        };
+        assert!((origin(true) - Point2::new(0.0, -1.6)).norm() < 1e-9, "{}", origin(true));
+        assert!((origin(false) - Point2::new(0.6, -0.48)).norm() < 1e-9, "centroid: {}", origin(false));
+        let tail_only: crate::Config = serde_json::from_str("{\"tail_frame\": true}").expect("config");
+        assert!(!tail_only.tail_origin && crate::Config::default().tail_origin);
     }
 }

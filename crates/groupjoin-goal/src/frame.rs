@@ -11,7 +11,9 @@
 //! ([`of_queue_tail`]) so that x runs from its tail to the one ahead of it instead: where
 //! a joiner goes and which way it faces are then the same for a straight, curved,
 //! L-shaped or doubled-back line, while the mean facing of a line that turns describes
-//! none of its parts.
+//! none of its parts. With `Config::tail_origin` as well ([`of_queue_at_tail`]) the
+//! origin moves to the tail, so that the joining spot, not only the direction, is the
+//! same for every line.
 
 use groupjoin_geometry::Person;
 pub use groupjoin_geometry::map_frame::MapFrame;
@@ -37,6 +39,18 @@ pub fn of_queue_tail(members: &[Person], half: f64, size: usize) -> MapFrame {
         && let Some(yaw) = groupjoin_geometry::math::heading_of(&(ahead.position - tail.position))
     {
         frame.pose.yaw = yaw;
+    }
+    frame
+}
+
+/// [`of_queue_tail`] with the origin at the tail: the spot behind it, where a joiner
+/// goes, is then at the same place of the map for a line of any shape or length, and the
+/// bystanders nearest the tail are the ones the map shows. The scale stays the group's,
+/// so the members' tokens keep the range they have in the group's frame.
+pub fn of_queue_at_tail(members: &[Person], half: f64, size: usize) -> MapFrame {
+    let mut frame = of_queue_tail(members, half, size);
+    if let Some(tail) = members.last() {
+        (frame.pose.x, frame.pose.y) = (tail.position.x, tail.position.y);
     }
     frame
 }
@@ -67,5 +81,10 @@ mod tests {
         assert!(group.pose.yaw.abs() < 1e-9);
         assert_eq!((tail.pose.x, tail.pose.y, tail.scale), (group.pose.x, group.pose.y, group.scale));
         assert_eq!(of_queue_tail(&members[..1], 3.0, 48), of_group(&members[..1], 3.0, 48));
+        let at = of_queue_at_tail(&members, 3.0, 48);
+        assert_eq!((at.pose.x, at.pose.y, at.pose.yaw, at.scale), (0.0, -1.6, tail.pose.yaw, group.scale));
+        // Behind the tail, along the line's direction there, is the map's -x axis.
+        let behind = at.to_local(&Point2::new(0.0, -2.4));
+        assert!((behind.x + 0.8 / at.scale).abs() < 1e-9 && behind.y.abs() < 1e-9, "{behind:?}");
     }
 }

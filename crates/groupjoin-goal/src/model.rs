@@ -81,6 +81,12 @@ pub struct Config {
     /// `false` when a `config.json` leaves it out, as those written before it did).
     #[serde(default)]
     pub tail_frame: bool,
+    /// With `tail_frame`, whether that frame's origin is the tail
+    /// ([`crate::frame::of_queue_at_tail`]) rather than the group's centroid (default:
+    /// `true`; `false` when a `config.json` leaves it out, as those written before it
+    /// did). Without `tail_frame` it has no effect.
+    #[serde(default)]
+    pub tail_origin: bool,
 }
 
 fn default_size() -> usize {
@@ -132,6 +138,7 @@ impl Default for Config {
             bottleneck: default_bottleneck(),
             channels: CHANNELS,
             tail_frame: true,
+            tail_origin: true,
         }
     }
 }
