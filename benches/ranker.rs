@@ -72,7 +72,13 @@ fn appearance(c: &mut Criterion) {
     let cylinders = people
         .iter()
         .enumerate()
-        .map(|(i, p)| Cylinder { center: p.position, radius: BODY_RADIUS, height: BODY_HEIGHT, color: palette[i % 4] })
+        .map(|(i, p)| Cylinder {
+            center: p.position,
+            radius: BODY_RADIUS,
+            base: 0.0,
+            height: BODY_HEIGHT,
+            color: palette[i % 4],
+        })
         .collect();
     let world = RenderScene { cylinders, walls: vec![], floor_color: [150; 3], sky_color: [200; 3], max_range: 20.0 };
     let frame = render_rgbd(&world, &camera, &obs.robot, 0.001).unwrap();
@@ -86,11 +92,14 @@ fn appearance(c: &mut Criterion) {
     let embedding = text.embed(instruction).unwrap();
     let lexicon = groupjoin::text::colours::ColourLexicon::shared();
     let ids: Vec<u32> = people.iter().map(|p| p.id).collect();
-    let seen = obs.colours(&people);
+    let seen = obs.looks(&people);
     let mut group = c.benchmark_group("appearance");
     group.bench_function(
-        format!("read the colours of 20 people ({} seen) from a 320x240 frame", seen.iter().flatten().count()),
-        |b| b.iter(|| obs.colours(black_box(&people))),
+        format!(
+            "read the clothing and carried things of 20 people ({} seen) from a 320x240 frame",
+            seen.iter().flatten().count()
+        ),
+        |b| b.iter(|| obs.looks(black_box(&people))),
     );
     group.bench_function("the colour an instruction names, by the xkcd table", |b| {
         b.iter(|| groupjoin::ranker::appearance::named_colour(lexicon, black_box(instruction)))

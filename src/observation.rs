@@ -5,7 +5,8 @@
 use std::path::Path;
 
 pub use groupjoin_geometry::Landmark;
-use groupjoin_geometry::math::{Point2, Point3};
+use groupjoin_geometry::appearance::Look;
+use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::{
     BBox, Camera, DepthImage, GeometryError, Obstacle, Person, PersonId, PlacementParams, Pose2, place_person,
     validate_people,
@@ -138,7 +139,15 @@ impl Observation {
     /// cases at the depth of their position. `None` without a colour image, for a person
     /// out of view, or where too little of them is seen (someone nearer hides them).
     pub fn colours(&self, people: &[Person]) -> Vec<Option<[f32; 3]>> {
-        use groupjoin_geometry::appearance::{ColourParams, body_box, person_colour};
+        self.looks(people).into_iter().map(|l| l.map(|l| l.clothing)).collect()
+    }
+
+    /// What the RGB-D frame shows of each of `people`: the clothing colour as
+    /// [`Observation::colours`] reads it, and what they carry overhead or beside them
+    /// ([`groupjoin_geometry::appearance::person_look`]). `None` where the clothing is
+    /// not read.
+    pub fn looks(&self, people: &[Person]) -> Vec<Option<Look>> {
+        use groupjoin_geometry::appearance::{CarriedParams, ColourParams, PersonView, person_look};
         let Some(Rgbd { camera, depth, rgb: Some(rgb), .. }) = self.rgbd.as_ref() else {
             return vec![None; people.len()];
         };
@@ -150,19 +159,12 @@ impl Observation {
                 Detection::Tracked(_) => None,
             })
             .collect();
-        let params = ColourParams::default();
+        let (colour, carried) = (ColourParams::default(), CarriedParams::default());
         people
             .iter()
             .map(|p| {
-                // A tracked person's box and axis depth come from one projection of the body.
-                let (bbox, axis) = match boxes.get(&p.id) {
-                    Some(b) => {
-                        let axis = Point3::new(p.position.x, p.position.y, 1.0);
-                        (**b, camera.project_world_point(&self.robot, &axis)?.depth)
-                    }
-                    None => body_box(camera, &self.robot, p.position)?,
-                };
-                person_colour(rgb, depth, &bbox, Some(axis), &params)
+                let view = PersonView { rgb, depth, camera, robot: &self.robot, position: p.position };
+                person_look(&view, boxes.get(&p.id).map(|b| **b), &colour, &carried)
             })
             .collect()
     }

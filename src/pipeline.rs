@@ -34,7 +34,7 @@ use groupjoin_geometry::{Person, PersonId};
 use groupjoin_goal::clearance::Clearance;
 use groupjoin_goal::{GoalInput, GoalModel, PoseCheck, Preference};
 use groupjoin_partition::{HypothesisParams, ValidHypothesisParams};
-use groupjoin_ranker::appearance::AppearanceModel;
+use groupjoin_ranker::appearance::{AppearanceModel, MARKED_GROUP_INSTRUCTION};
 use groupjoin_ranker::evidence::{Evidence, NamedPlace};
 use groupjoin_ranker::{LandmarkInput, Ranker, SceneInput};
 use groupjoin_scene::{Grounding, GroundingStatus, RankedHypothesis};
@@ -209,10 +209,13 @@ impl Pipeline {
         // scene's middle, so where the robot happens to face does not change the group; a
         // count the instruction states weighs on the candidates' sizes.
         let scene = SceneInput { robot: observation.robot, people: &people, landmarks: &landmarks };
-        let (extra, nobody) =
+        let (extra, nobody, marked) =
             self.appearance_prior(observation, &people, (text, &instruction.embedding), &candidates)?;
-        let ranking =
-            self.ranker.rank_instruction_with_prior(&scene, text, &instruction, &candidates, extra.as_deref())?;
+        // A group marked by one member's thing is ranked with a plain request's embedding
+        // (its words still count): the GeoEncoder misjudges extent on such instructions.
+        let marked_encoding = if marked { Some(self.encoding_of(MARKED_GROUP_INSTRUCTION)?) } else { None };
+        let encoding = marked_encoding.as_ref().unwrap_or(&instruction);
+        let ranking = self.ranker.rank_instruction_with_prior(&scene, text, encoding, &candidates, extra.as_deref())?;
         // The ranker's own pick first (its topology head speaks for it), then the rest.
         let mut order = ranking.order();
         order.retain(|&i| i != ranking.best);
@@ -276,25 +279,27 @@ impl Pipeline {
     }
 
     /// The appearance cue's prior on each candidate (`None` without the model or when no
-    /// person's colour is seen), and whether the cue finds nobody in view who looks as
-    /// described ([`groupjoin_ranker::appearance::AppearanceConfig::nobody_below`]).
+    /// person's colour is seen), whether the cue finds nobody in view who looks as
+    /// described ([`groupjoin_ranker::appearance::AppearanceConfig::nobody_below`]), and
+    /// whether it marks the group by one member's thing
+    /// ([`groupjoin_ranker::appearance::AppearanceCue::marks_group`]).
     fn appearance_prior(
         &self,
         observation: &Observation,
         people: &[Person],
         (text, embedding): (&str, &[f32]),
         candidates: &[Vec<PersonId>],
-    ) -> Result<(Option<Vec<f32>>, bool)> {
-        let Some(model) = &self.appearance else { return Ok((None, false)) };
-        let colours = observation.colours(people);
-        if colours.iter().all(Option::is_none) {
-            return Ok((None, false));
+    ) -> Result<(Option<Vec<f32>>, bool, bool)> {
+        let Some(model) = &self.appearance else { return Ok((None, false, false)) };
+        let looks = observation.looks(people);
+        if looks.iter().all(Option::is_none) {
+            return Ok((None, false, false));
         }
         let named = groupjoin_ranker::appearance::named_colour(groupjoin_text::colours::ColourLexicon::shared(), text);
-        let cue = model.read(embedding, named, &colours)?;
+        let cue = model.read(embedding, named, &looks)?;
         let ids: Vec<PersonId> = people.iter().map(|p| p.id).collect();
         let nobody = model.describes_nobody(&cue);
-        Ok((Some(cue.prior(&ids, candidates, model.config().fusion_weight)), nobody))
+        Ok((Some(cue.prior(&ids, candidates, model.config().fusion_weight)), nobody, cue.marks_group()))
     }
 
     /// The instruction's encoding, the landmarks' inputs and the embedding of the place
@@ -341,12 +346,17 @@ impl Pipeline {
 
     /// The instruction's sentence embedding, from the cache when seen before.
     fn embed_instruction(&self, text: &str) -> Result<Vec<f32>> {
+        Ok(self.encoding_of(text)?.embedding)
+    }
+
+    /// The encoding of `text`, from the cache when seen before.
+    fn encoding_of(&self, text: &str) -> Result<TextEncoding> {
         if let Some(e) = self.cached_instruction(text) {
-            return Ok(e.embedding);
+            return Ok(e);
         }
         let encoding = self.text.encode(text)?;
         self.remember_instruction(text, &encoding);
-        Ok(encoding.embedding)
+        Ok(encoding)
     }
 
     /// Predicts where to join a group the caller already knows (the oracle-group entry

@@ -1,10 +1,11 @@
 //! The shipped appearance cue (`weights/appearance/`) loads and reproduces the figures
 //! its `PROVENANCE.md` records on a fixed set, end to end through `Pipeline::join_goal`:
 //! the first 60 in-distribution broad grounding scenes of seed 13, dressed and named by
-//! the target's clothing colour (`groupjoin_data::appearance::seen_scenes`' streams), the
-//! robot turned to the target, its one forward camera rendered, every person tracked and
-//! their colour read from the frame; and the first 60 of the shifted split's (held-out
-//! templates and colour names, harsher light). The same in-distribution scenes with
+//! the target's clothing colour, and again named by a thing one member carries
+//! (`groupjoin_data::appearance::seen_scenes`' streams), the robot turned to the target,
+//! its one forward camera rendered, every person tracked and what they wear and carry
+//! read from the frame; and the first 60 of the shifted split's (held-out templates,
+//! colour and thing names, harsher light). The same in-distribution scenes with
 //! their geometric instructions ground the same groups with the cue as without it, and
 //! with an instruction naming a colour nobody wears they are answered "no group fits".
 
@@ -14,25 +15,31 @@ use groupjoin::scene::{GroundingStatus, LoadedScene};
 use groupjoin::{Observation, Pipeline, Rgbd};
 use groupjoin_data::appearance::unworn_colours;
 use groupjoin_eval::grounding::GroundingTally;
-use groupjoin_sim::appearance::{Lighting, Rig, dress, instruction, world};
+use groupjoin_sim::appearance::{Lighting, Reference, Rig, dress, instruction, world};
 use groupjoin_sim::{SimParams, Split, detailed_at};
 use rand::{RngExt, SeedableRng};
 
 /// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed sets by clothing
-/// colour, with the cue and without it, in distribution and on the shifted split.
-const RECORDED: [(Split, (f64, f64)); 2] =
-    [(Split::InDistribution, (0.9628, 0.6480)), (Split::Shifted, (0.9330, 0.6511))];
+/// colour and by a carried thing, with the cue and without it, in distribution and on the
+/// shifted split; and the least gain the cue must bring on each (held-out thing names
+/// are where it helps least).
+const RECORDED: [(Split, Reference, (f64, f64), f64); 4] = [
+    (Split::InDistribution, Reference::Clothing, (0.9461, 0.6480), 0.2),
+    (Split::Shifted, Reference::Clothing, (0.9033, 0.6511), 0.2),
+    (Split::InDistribution, Reference::Carried, (0.8834, 0.5069), 0.2),
+    (Split::Shifted, Reference::Carried, (0.6450, 0.5490), 0.05),
+];
 
 /// Recorded too: of the in-distribution scenes with a colour nobody wears, how many there
 /// are and how many the cue answers "no group fits"; and how many of the 60 named by
 /// their target's colour it wrongly answers so, in distribution and on the shifted split.
-const RECORDED_ABSENT: (usize, usize, [usize; 2]) = (49, 40, [0, 2]);
+const RECORDED_ABSENT: (usize, usize, [usize; 2]) = (49, 40, [0, 3]);
 
 /// One scene of a fixed set.
 struct Case {
     observation: Observation,
-    /// Naming the target by its colour.
-    by_colour: String,
+    /// Naming the target by its appearance.
+    by_look: String,
     /// The scene's own geometric instruction.
     geometric: String,
     /// Naming a colour nobody in the scene wears, where one is left.
@@ -40,7 +47,7 @@ struct Case {
     truth: Vec<u32>,
 }
 
-fn fixed_set(split: Split) -> Vec<Case> {
+fn fixed_set(split: Split, reference: Reference) -> Vec<Case> {
     let params = SimParams::broad_grounding(split);
     let camera = Rig { cameras: 1, width: 320, height: 240, ..Rig::default() }.cameras().unwrap()[0];
     (0..60)
@@ -48,7 +55,7 @@ fn fixed_set(split: Split) -> Vec<Case> {
             let mut sim = detailed_at(13, i, "appearance_", &params).unwrap();
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13 ^ 0xA991_EA2A);
             rng.set_stream(i as u64);
-            let dressed = dress(&mut rng, &sim, split, true);
+            let dressed = dress(&mut rng, &sim, split, reference);
             let lighting = Lighting::random(&mut rng, split);
             let unworn = unworn_colours(&dressed.palette);
             let absent = (!unworn.is_empty()).then(|| {
@@ -63,14 +70,13 @@ fn fixed_set(split: Split) -> Vec<Case> {
             let r = sim.scene.robot.pose();
             let robot = Pose2::new(r.x, r.y, (cy - r.y).atan2(cx - r.x));
             sim.scene.robot.yaw = robot.yaw;
-            let frame =
-                render_rgbd(&world(&sim.scene, &dressed.colours, &lighting, 20.0), &camera, &robot, 0.001).unwrap();
+            let frame = render_rgbd(&world(&sim.scene, &dressed, &lighting, 20.0), &camera, &robot, 0.001).unwrap();
             let geometric = sim.scene.instruction.clone();
             let loaded = LoadedScene::from_scene("memory.json", sim.scene).unwrap();
             let mut observation = Observation::from_scene(&loaded);
             observation.rgbd =
                 Some(Rgbd { camera, depth: frame.depth, placement: PlacementParams::default(), rgb: Some(frame.rgb) });
-            Case { observation, by_colour: dressed.instruction.unwrap(), geometric, absent, truth }
+            Case { observation, by_look: dressed.instruction.unwrap(), geometric, absent, truth }
         })
         .collect()
 }
@@ -97,18 +103,20 @@ fn shipped_appearance_cue_reproduces_its_recorded_figures() {
     let with = Pipeline::from_dir(&dir).unwrap();
     let without = Pipeline::from_dir(&dir).unwrap().with_appearance(None);
     let (mut failed, mut wrongly) = (Vec::new(), [0; 2]);
-    for (k, (split, recorded)) in RECORDED.into_iter().enumerate() {
-        let set = fixed_set(split);
-        let (fused, _, no_fit) = f1(&with, &set, |c| &c.by_colour);
-        wrongly[k] = no_fit;
-        let (geometry, ..) = f1(&without, &set, |c| &c.by_colour);
-        eprintln!("{split:?}, by clothing colour: F1 {fused:.4} with the cue, {geometry:.4} without");
-        if (fused - recorded.0).abs() >= 1e-3 || (geometry - recorded.1).abs() >= 1e-3 || fused < geometry + 0.1 {
-            failed.push((split, fused, geometry));
+    for (split, reference, recorded, gain) in RECORDED {
+        let set = fixed_set(split, reference);
+        let (fused, _, no_fit) = f1(&with, &set, |c| &c.by_look);
+        if reference == Reference::Clothing {
+            wrongly[usize::from(split == Split::Shifted)] = no_fit;
+        }
+        let (geometry, ..) = f1(&without, &set, |c| &c.by_look);
+        eprintln!("{split:?}, {reference:?}: F1 {fused:.4} with the cue, {geometry:.4} without");
+        if (fused - recorded.0).abs() >= 1e-3 || (geometry - recorded.1).abs() >= 1e-3 || fused < geometry + gain {
+            failed.push((split, reference, fused, geometry));
         }
     }
     assert!(failed.is_empty(), "recorded {RECORDED:?}, measured {failed:?}");
-    let set = fixed_set(Split::InDistribution);
+    let set = fixed_set(Split::InDistribution, Reference::Clothing);
     let (_, with_groups, _) = f1(&with, &set, |c| &c.geometric);
     let (_, without_groups, _) = f1(&without, &set, |c| &c.geometric);
     let same = with_groups.iter().zip(&without_groups).filter(|(a, b)| a == b).count();

@@ -47,7 +47,7 @@ fn queue_coffee_rgbd() -> Sample {
     let stall = [[4.0, 2.3], [5.2, 2.3], [5.2, 2.9], [4.0, 2.9]];
     let cylinders: Vec<Cylinder> = people
         .iter()
-        .map(|&(_, x, y, _, color)| Cylinder { center: Point2::new(x, y), radius: 0.15, height: 1.7, color })
+        .map(|&(_, x, y, _, color)| Cylinder { center: Point2::new(x, y), radius: 0.15, base: 0.0, height: 1.7, color })
         .collect();
     let render = RenderScene {
         cylinders: cylinders.clone(),

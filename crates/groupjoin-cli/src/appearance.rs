@@ -1,19 +1,20 @@
 //! `groupjoin train appearance` and `groupjoin eval appearance`: the offline appearance
-//! cue (issue 15) on simulated grounding scenes whose people wear clothing colours
-//! (`groupjoin-sim::appearance`), rendered by the surround rig and read back from the
-//! frames, never from the simulator's colours.
+//! cue (issue 15) on simulated grounding scenes whose people wear clothing colours and
+//! carry umbrellas and suitcases (`groupjoin-sim::appearance`), rendered by the surround
+//! rig and read back from the frames, never from the simulator's colours.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use groupjoin::eval::grounding::GroundingTally;
 use groupjoin::ranker::appearance::{
-    AppearanceConfig, AppearanceCue, AppearanceModel, AppearanceSample, drop_named, train,
+    AppearanceConfig, AppearanceCue, AppearanceModel, AppearanceSample, MARKED_GROUP_INSTRUCTION, drop_named, train,
 };
 use groupjoin::ranker::{Ranker, TextFeatures};
 use groupjoin::sim::Split;
+use groupjoin::sim::appearance::Reference;
 use groupjoin::text::TextEncoder;
-use groupjoin_data::appearance::{Seen, absent_colour_scenes, rank, samples, seen_scenes};
+use groupjoin_data::appearance::{Seen, absent_carried_scenes, absent_colour_scenes, rank, samples, seen_scenes};
 use groupjoin_data::ranker::{Labels, encode_all};
 
 use crate::train::{RunArgs, RunDefaults};
@@ -30,7 +31,7 @@ fn texts(encoder: &TextEncoder, scenes: &[Seen]) -> anyhow::Result<Vec<TextFeatu
 fn exact_reads(model: &AppearanceModel, samples: &[AppearanceSample]) -> groupjoin::ranker::Result<f64> {
     let mut right = 0usize;
     for s in samples {
-        let cue = model.read(&s.embedding, s.named, &s.colours)?;
+        let cue = model.read(&s.embedding, s.named, &s.looks)?;
         let gate_ok = (cue.gate > 0.5) == s.refers;
         let people_ok =
             !s.refers || cue.matches.iter().zip(&s.described).all(|(m, &d)| m.is_none_or(|p| (p > 0.5) == d));
@@ -41,7 +42,9 @@ fn exact_reads(model: &AppearanceModel, samples: &[AppearanceSample]) -> groupjo
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct TrainAppearanceArgs {
-    /// Training scenes (half of them name the target by its clothing).
+    /// Training scenes (half keep their geometric instruction; with `--carried`, a
+    /// quarter name the target by its clothing and a quarter by a thing one member
+    /// carries, else half by its clothing).
     #[arg(long, default_value_t = 4000)]
     count: usize,
     /// Seed of the training scenes (the broad generator's in-distribution split).
@@ -60,6 +63,11 @@ pub(crate) struct TrainAppearanceArgs {
     /// (`--named-colour false`: the sentence embedding alone, the first model's shape).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     named_colour: bool,
+    /// See people in three slots, clothing, overhead and beside, and learn instructions
+    /// that name a carried thing ("the group with the yellow umbrella";
+    /// `--carried false`: clothing colours only, the shape of models before it).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    carried: bool,
     /// Share of training scenes whose named colour is withheld, so that the sentence
     /// embedding's own query keeps learning (for names the table lacks).
     #[arg(long, default_value_t = 0.2)]
@@ -74,8 +82,14 @@ pub(crate) fn train_appearance(args: &TrainAppearanceArgs) -> anyhow::Result<Exi
     let t0 = std::time::Instant::now();
     let encoder = TextEncoder::from_dir(args.run.text())?;
     let split = Split::InDistribution;
-    let train_scenes = seen_scenes(split, args.seed, args.count, |i| i % 2 == 0)?;
-    let val_scenes = seen_scenes(split, args.val_seed, args.val_count, |i| i % 2 == 0)?;
+    let carried = args.carried;
+    let reference = move |i: usize| match (i % 4, carried) {
+        (1, true) | (1 | 3, false) => Reference::Clothing,
+        (3, true) => Reference::Carried,
+        _ => Reference::None,
+    };
+    let train_scenes = seen_scenes(split, args.seed, args.count, reference)?;
+    let val_scenes = seen_scenes(split, args.val_seed, args.val_count, reference)?;
     let mut train_set = samples(&train_scenes, &texts(&encoder, &train_scenes)?);
     drop_named(&mut train_set, args.named_dropout, args.train_seed);
     let val_set = samples(&val_scenes, &texts(&encoder, &val_scenes)?);
@@ -85,7 +99,7 @@ pub(crate) fn train_appearance(args: &TrainAppearanceArgs) -> anyhow::Result<Exi
         val_set.len(),
         t0.elapsed().as_secs_f64()
     );
-    let cfg = AppearanceConfig { named_colour: args.named_colour, ..AppearanceConfig::default() };
+    let cfg = AppearanceConfig { named_colour: args.named_colour, carried, ..AppearanceConfig::default() };
     let mut varmap = groupjoin::ranker::candle_nn::VarMap::new();
     let opts = args.run.options(args.train_seed, &APPEARANCE_RUN);
     let (_, history) = train(&cfg, &mut varmap, &train_set, &opts, |model, _| exact_reads(model, &val_set))?;
@@ -112,7 +126,8 @@ pub(crate) struct EvalAppearanceArgs {
     /// selection of `fusion_weight` on validation scenes).
     #[arg(long, value_delimiter = ',')]
     fusion_weights: Vec<f32>,
-    /// Also rank the scenes with an instruction naming a colour nobody in them wears
+    /// Also rank the scenes with an instruction naming a colour nobody in them wears,
+    /// and (for a model with carried things) a thing in a colour nobody's thing has
     /// (the right answer: "no group fits").
     #[arg(long)]
     absent_colour: bool,
@@ -144,11 +159,14 @@ struct Tallies {
     reads: Vec<AppearanceCue>,
     seen: usize,
     people: usize,
+    /// The encoding a marked group is ranked with.
+    marked: TextFeatures,
 }
 
 impl Tallies {
-    fn new(weights: usize) -> Self {
+    fn new(weights: usize, marked: TextFeatures) -> Self {
         Self {
+            marked,
             geometry: GroundingTally::default(),
             fused: vec![GroundingTally::default(); weights],
             by_word: Default::default(),
@@ -170,7 +188,7 @@ impl Tallies {
     ) -> anyhow::Result<()> {
         let (ranker, appearance, labels) = models;
         let truth = s.sim.scene.truth.as_ref().expect("simulated scenes have truth");
-        let r = rank(s, text, (ranker.model(), appearance, labels), weights)?;
+        let r = rank(s, (text, &self.marked), (ranker.model(), appearance, labels), weights)?;
         let c = &r.prepared.candidates;
         let tally = |t: &mut GroundingTally, k: &groupjoin::ranker::Ranking| {
             t.add(&c[k.best], &truth.group, c, Some((k.topology, truth.topology)));
@@ -191,7 +209,7 @@ impl Tallies {
             let evidence = r.prepared.evidence(k, instruction, text, place.as_ref());
             slot.2 += usize::from(cue || !confidence.fits_evidence(&k.scores, &evidence));
         }
-        self.gate_right += usize::from((r.cue.gate > 0.5) == s.refers);
+        self.gate_right += usize::from((r.cue.gate > 0.5) == s.refers());
         self.fused.iter_mut().zip(&r.fused).for_each(|(t, k)| tally(t, k));
         if let (Some(basic), Some(k)) = (s.basic_colour_word(), r.fused.first()) {
             tally(&mut self.by_word[usize::from(basic)], k);
@@ -272,17 +290,27 @@ pub(crate) fn eval_appearance(args: &EvalAppearanceArgs) -> anyhow::Result<ExitC
     println!(
         "| instructions | ranking | scenes | precision | recall | F1 | exact | topology |\n|---|---|---|---|---|---|---|---|"
     );
-    let mut passes = vec![("by clothing colour", Some(true)), ("geometric (the scene's own)", Some(false))];
-    if args.absent_colour {
-        passes.push(("by a colour nobody wears (none fits)", None));
+    let carried = appearance.config().carried;
+    let mut passes = vec![("by clothing colour", Reference::Clothing, false)];
+    if carried {
+        passes.push(("by a thing one member carries", Reference::Carried, false));
     }
-    for (what, refers) in passes {
-        let scenes = match refers {
-            Some(refers) => seen_scenes(split, args.seed, args.count, |_| refers)?,
-            None => absent_colour_scenes(split, args.seed, args.count)?,
+    passes.push(("geometric (the scene's own)", Reference::None, false));
+    if args.absent_colour {
+        passes.push(("by a colour nobody wears (none fits)", Reference::Clothing, true));
+        if carried {
+            passes.push(("by a thing in a colour nobody's thing has (none fits)", Reference::Carried, true));
+        }
+    }
+    for (what, reference, absent) in passes {
+        let scenes = match (reference, absent) {
+            (_, false) => seen_scenes(split, args.seed, args.count, |_| reference)?,
+            (Reference::Carried, true) => absent_carried_scenes(split, args.seed, args.count)?,
+            (_, true) => absent_colour_scenes(split, args.seed, args.count)?,
         };
         let encoded = texts(&encoder, &scenes)?;
-        let mut tallies = Tallies::new(weights.len());
+        let marked = encode_all(&encoder, &[MARKED_GROUP_INSTRUCTION.to_owned()])?.remove(0);
+        let mut tallies = Tallies::new(weights.len(), marked);
         let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, "scenes ranked");
         for (s, t) in scenes.iter().zip(&encoded) {
             tallies.add(s, t, (&ranker, &appearance, &labels), &weights)?;

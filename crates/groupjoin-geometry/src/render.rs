@@ -13,14 +13,17 @@ use crate::error::Result;
 use crate::math::{Point2, Point3, Real, Vector3};
 use crate::pose::Pose2;
 
-/// An upright cylinder standing on the ground: a person's body.
+/// An upright cylinder: a person's body standing on the ground, a pillar, or, lifted
+/// off the ground by `base`, something a person holds up (an open umbrella's canopy).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cylinder {
     /// Axis position on the ground plane.
     pub center: Point2,
     /// Radius in metres.
     pub radius: Real,
-    /// Height in metres.
+    /// Height of its bottom above the ground, metres (`0` for what stands on the floor).
+    pub base: Real,
+    /// Height in metres, from `base` up.
     pub height: Real,
     /// Colour in the RGB image.
     pub color: [u8; 3],
@@ -111,7 +114,7 @@ pub fn cylinder_bbox(camera: &Camera, robot: &Pose2, c: &Cylinder, pad: Real) ->
     let (mut u0, mut v0, mut u1, mut v1) = (Real::INFINITY, Real::INFINITY, Real::NEG_INFINITY, Real::NEG_INFINITY);
     for i in 0..32 {
         let a = i as Real / 32.0 * std::f64::consts::TAU;
-        for z in [0.0, c.height] {
+        for z in [c.base, c.base + c.height] {
             let p = Point3::new(c.center.x + c.radius * a.cos(), c.center.y + c.radius * a.sin(), z);
             let px = camera.project_world_point(robot, &p)?;
             u0 = u0.min(px.u);
@@ -143,7 +146,20 @@ fn hit_cylinder(o: &Point3, d: &Vector3, c: &Cylinder) -> Option<Real> {
     }
     let t = (-b - disc.sqrt()) / (2.0 * a);
     let z = o.z + t * d.z;
-    (t > 0.0 && (0.0..=c.height).contains(&z)).then_some(t)
+    let top = c.base + c.height;
+    let side = (t > 0.0 && (c.base..=top).contains(&z)).then_some(t);
+    if c.base <= 0.0 {
+        // Standing on the floor: its top is only seen from above its height, which no
+        // mounted camera is, and leaving the caps out keeps every earlier frame as it was.
+        return side;
+    }
+    // Lifted: seen from below, its underside (and from above its top) is what a ray meets.
+    let cap = |z_cap: Real| {
+        let t = (z_cap - o.z) / d.z;
+        let (x, y) = (ox + t * d.x, oy + t * d.y);
+        (d.z.abs() > 1e-12 && t > 0.0 && x * x + y * y <= c.radius * c.radius).then_some(t)
+    };
+    [side, cap(c.base), cap(top)].into_iter().flatten().reduce(Real::min)
 }
 
 fn hit_wall(o: &Point3, d: &Vector3, w: &Wall) -> Option<Real> {

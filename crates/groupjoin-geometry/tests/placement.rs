@@ -11,7 +11,7 @@ fn camera(mount: Mount) -> Camera {
 }
 
 fn person(x: f64, y: f64) -> Cylinder {
-    Cylinder { center: Point2::new(x, y), radius: 0.15, height: 1.7, color: [200, 60, 60] }
+    Cylinder { center: Point2::new(x, y), radius: 0.15, base: 0.0, height: 1.7, color: [200, 60, 60] }
 }
 
 fn scene(people: Vec<Cylinder>) -> RenderScene {

@@ -385,7 +385,7 @@ impl PyPipeline {
     /// unknown); `camera` a dict as a scene file writes it (`fx`, `fy`, `cx`, `cy`,
     /// `mount` with `x`, `y`, `z`, `roll`, `pitch`, `yaw`; `width` and `height` default to
     /// the depth image's); `rgb` the colour image, uint8 (H, W, 3), for instructions that
-    /// name people by their clothing.
+    /// name people by their clothing or a thing one of them carries.
     #[pyo3(signature = (depth, boxes, instruction, camera, robot=(0.0, 0.0, 0.0), rgb=None, depth_scale=0.001, ids=None, obstacles=None, landmarks=None, samples=0, seed=0, robot_radius=0.3))]
     #[expect(clippy::too_many_arguments, reason = "the Python signature, keyword arguments with defaults")]
     fn join_rgbd<'py>(

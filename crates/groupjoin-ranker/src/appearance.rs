@@ -22,6 +22,16 @@
 //! does, and a distance in the key space carries over to colours the training language
 //! never named.
 //!
+//! With [`AppearanceConfig::carried`], each person is seen in three **slots**: their
+//! clothing, what they hold overhead (an open umbrella) and what stands beside them (a
+//! suitcase), each a colour and how much of its place it fills
+//! ([`groupjoin_geometry::appearance::Look`]). The sentence embedding picks the slot the
+//! instruction speaks of (a softmax over the three), and the match, by name or by query,
+//! is the chosen slots' key. It also says whether the instruction **marks** the group by
+//! one member ("the group with the yellow umbrella") rather than describing all of them
+//! ("the people in red"); a marked group's prior is whether a candidate *contains* the
+//! described person, not its Dice overlap with them, which would favour that person alone.
+//!
 //! Variables, under the names `text.hidden`, `text.out`, `colour.hidden`, `colour.out`:
 //! two small MLPs ([`AppearanceConfig`]). Trained by [`train`] on simulated scenes whose
 //! people the surround rig rendered (`groupjoin train appearance`).
@@ -31,6 +41,7 @@ use std::path::Path;
 use candle_core::{D, DType, Tensor};
 use candle_nn::{Linear, Module, VarBuilder, VarMap, linear};
 use groupjoin_geometry::PersonId;
+use groupjoin_geometry::appearance::{Carried, Look};
 use groupjoin_nn::train::{BatchLoss, EpochRecord, ReseedRules, TrainOptions, fit};
 use serde::{Deserialize, Serialize};
 
@@ -61,6 +72,31 @@ pub fn colour_features(rgb: [f32; 3]) -> [f32; COLOUR_FEATURES] {
     [norm(r), norm(g), norm(b), max, sat, chroma, sat * hue.cos(), sat * hue.sin()]
 }
 
+/// Slots a person is seen in with [`AppearanceConfig::carried`]: clothing, overhead,
+/// beside.
+pub const SLOTS: usize = 3;
+
+/// Width of one slot's features: its [`colour_features`] and its fill.
+pub const SLOT_FEATURES: usize = COLOUR_FEATURES + 1;
+
+/// A look's features for a model with (`carried`) or without carried things: the
+/// clothing's [`colour_features`] alone (`COLOUR_FEATURES` wide), or [`SLOTS`] slots of
+/// [`SLOT_FEATURES`], the clothing's with fill 1, and each carried place's colour and
+/// fill (zeros where nothing is seen).
+pub fn look_features(look: &Look, carried: bool) -> Vec<f32> {
+    if !carried {
+        return colour_features(look.clothing).to_vec();
+    }
+    let slot = |c: Option<Carried>| {
+        let (colour, fill) = c.map_or(([0.0; 3], 0.0), |c| (c.colour, c.fill.clamp(0.0, 1.0)));
+        let mut f = colour_features(colour).to_vec();
+        f.push(fill);
+        f
+    };
+    let clothing = Carried { colour: look.clothing, fill: 1.0 };
+    [Some(clothing), look.overhead, look.beside].into_iter().flat_map(slot).collect()
+}
+
 fn default_fusion_weight() -> f32 {
     1.0
 }
@@ -88,6 +124,12 @@ pub struct AppearanceConfig {
     /// (default). Set on validation scenes for a chosen share of false alarms.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nobody_below: Option<f32>,
+    /// Whether people are seen in [`SLOTS`] slots, clothing and carried things, with the
+    /// slot chosen and the group's marking read from the instruction (default `false`,
+    /// the colour-only shape of models written before it; `colour.hidden` then takes
+    /// [`SLOT_FEATURES`] inputs and `text.out` gives `SLOTS + 1` more outputs).
+    #[serde(default)]
+    pub carried: bool,
 }
 
 impl Default for AppearanceConfig {
@@ -99,7 +141,20 @@ impl Default for AppearanceConfig {
             fusion_weight: 1.0,
             named_colour: false,
             nobody_below: None,
+            carried: false,
         }
+    }
+}
+
+impl AppearanceConfig {
+    /// Width of a person's features ([`look_features`]).
+    pub fn person_features(&self) -> usize {
+        if self.carried { SLOTS * SLOT_FEATURES } else { COLOUR_FEATURES }
+    }
+
+    /// Width of one key input: a slot's features, or the clothing colour's alone.
+    fn key_input(&self) -> usize {
+        if self.carried { SLOT_FEATURES } else { COLOUR_FEATURES }
     }
 }
 
@@ -121,6 +176,10 @@ pub struct AppearanceCue {
     /// Per person (the order given), the probability that the instruction describes
     /// them; `None` where no colour was seen.
     pub matches: Vec<Option<f32>>,
+    /// Probability that the instruction marks the group by one member's thing ("the
+    /// group with the yellow umbrella") rather than describing every member; `0` for a
+    /// model without [`AppearanceConfig::carried`].
+    pub marks: f32,
 }
 
 impl AppearanceModel {
@@ -143,9 +202,10 @@ impl AppearanceModel {
         Ok(Self {
             cfg: cfg.clone(),
             text_hidden: linear(cfg.text_dim + usize::from(cfg.named_colour), cfg.hidden, vb.pp("text.hidden"))?,
-            // The query, the gate's logit and the match logits' bias.
-            text_out: linear(cfg.hidden, cfg.key_dim + 2, vb.pp("text.out"))?,
-            colour_hidden: linear(COLOUR_FEATURES, cfg.hidden, vb.pp("colour.hidden"))?,
+            // The query, the gate's logit and the match logits' bias; with carried things
+            // also the slots' logits and the marking's.
+            text_out: linear(cfg.hidden, cfg.key_dim + 2 + usize::from(cfg.carried) * (SLOTS + 1), vb.pp("text.out"))?,
+            colour_hidden: linear(cfg.key_input(), cfg.hidden, vb.pp("colour.hidden"))?,
             colour_out: linear(cfg.hidden, cfg.key_dim, vb.pp("colour.out"))?,
         })
     }
@@ -165,9 +225,10 @@ impl AppearanceModel {
         &self.cfg
     }
 
-    /// The logits: the gate's `(B,)` and the matches' `(B, P)`, from sentence
-    /// embeddings `(B, text_dim)`, colour features `(B, P, COLOUR_FEATURES)` and, with
-    /// [`AppearanceConfig::named_colour`], the named colours' features
+    /// The logits: the gate's `(B,)`, the matches' `(B, P)` and, with
+    /// [`AppearanceConfig::carried`], the marking's `(B,)`; from sentence embeddings
+    /// `(B, text_dim)`, person features `(B, P, person_features)` ([`look_features`])
+    /// and, with [`AppearanceConfig::named_colour`], the named colours' features
     /// `(B, COLOUR_FEATURES)` with `(B, 1)` flags, 1 where a colour was named.
     ///
     /// # Errors
@@ -177,9 +238,9 @@ impl AppearanceModel {
     pub fn forward(
         &self,
         text: &Tensor,
-        colours: &Tensor,
+        people: &Tensor,
         named: Option<(&Tensor, &Tensor)>,
-    ) -> Result<(Tensor, Tensor)> {
+    ) -> Result<(Tensor, Tensor, Option<Tensor>)> {
         let k = self.cfg.key_dim;
         if named.is_some() != self.cfg.named_colour {
             return Err(RankerError::AppearanceConfig { field: "named_colour" });
@@ -192,19 +253,41 @@ impl AppearanceModel {
         let query = t.narrow(1, 0, k)?;
         let gate = t.narrow(1, k, 1)?.squeeze(1)?;
         let bias = t.narrow(1, k + 1, 1)?;
-        let key = self.key(colours)?;
+        let (b, p, _) = people.dims3()?;
+        // Keys per slot (B, P, S, K), and each slot's weight (B, 1, S, 1).
+        let (keys, weights, marks) = if self.cfg.carried {
+            let keys = self.key(&people.reshape((b, p, SLOTS, SLOT_FEATURES))?)?;
+            let logits = t.narrow(1, k + 2, SLOTS)?;
+            let e = logits.broadcast_sub(&logits.max_keepdim(1)?.detach())?.exp()?;
+            let w = e.broadcast_div(&e.sum_keepdim(1)?)?.reshape((b, 1, SLOTS, 1))?;
+            (keys, w, Some(t.narrow(1, k + 2 + SLOTS, 1)?.squeeze(1)?))
+        } else {
+            (self.key(people)?.unsqueeze(2)?, Tensor::ones((b, 1, 1, 1), DType::F32, people.device())?, None)
+        };
         let scale = 1.0 / (k as f64).sqrt();
-        let by_text = (key.broadcast_mul(&query.unsqueeze(1)?)?.sum(D::Minus1)? * scale)?;
+        let chosen = keys.broadcast_mul(&weights)?.sum(2)?;
+        let by_text = (chosen.broadcast_mul(&query.unsqueeze(1)?)?.sum(D::Minus1)? * scale)?;
         let matches = match named {
             None => by_text,
             Some((feats, flag)) => {
-                let named_key = self.key(feats)?.unsqueeze(1)?;
-                let by_name = (key.broadcast_sub(&named_key)?.sqr()?.sum(D::Minus1)? * -scale)?;
+                let named_key = self.key(&self.named_input(feats)?)?.reshape((b, 1, 1, k))?;
+                let dist = keys.broadcast_sub(&named_key)?.sqr()?.sum_keepdim(D::Minus1)?;
+                let by_name = (dist.broadcast_mul(&weights)?.sum(2)?.squeeze(D::Minus1)? * -scale)?;
                 // The flag picks one of the two per scene: (B, 1) broadcast over people.
                 (by_name.broadcast_mul(flag)? + by_text.broadcast_mul(&flag.affine(-1.0, 1.0)?)?)?
             }
         };
-        Ok((gate, matches.broadcast_add(&bias)?))
+        Ok((gate, matches.broadcast_add(&bias)?, marks))
+    }
+
+    /// The named colour's key input: its features, with a full fill for a slot model (a
+    /// named thing is there).
+    fn named_input(&self, feats: &Tensor) -> Result<Tensor> {
+        if !self.cfg.carried {
+            return Ok(feats.clone());
+        }
+        let ones = Tensor::ones((feats.dim(0)?, 1), DType::F32, feats.device())?;
+        Ok(Tensor::cat(&[feats, &ones], 1)?)
     }
 
     /// Whether `cue` (this model's reading) finds nobody in view who looks as described,
@@ -217,21 +300,16 @@ impl AppearanceModel {
         Ok(self.colour_out.forward(&self.colour_hidden.forward(feats)?.relu()?)?)
     }
 
-    /// What `embedding` (the instruction's sentence embedding) says about people whose
-    /// colours are `colours` (`None` where unseen). `named` is the colour the instruction
-    /// names by the colour-name table (channels in `[0, 1]`); models without
-    /// [`AppearanceConfig::named_colour`] ignore it.
+    /// What `embedding` (the instruction's sentence embedding) says about people seen
+    /// as `looks` (`None` where unseen; a colour-only model reads their clothing alone).
+    /// `named` is the colour the instruction names by the colour-name table (channels in
+    /// `[0, 1]`); models without [`AppearanceConfig::named_colour`] ignore it.
     ///
     /// # Errors
     /// [`RankerError::EmbeddingWidth`] for an embedding of the wrong width,
-    /// [`RankerError::Colour`] for a colour that is not finite (it would make every match
-    /// NaN), candle's.
-    pub fn read(
-        &self,
-        embedding: &[f32],
-        named: Option<[f32; 3]>,
-        colours: &[Option<[f32; 3]>],
-    ) -> Result<AppearanceCue> {
+    /// [`RankerError::Colour`] for a colour or fill that is not finite (it would make
+    /// every match NaN), candle's.
+    pub fn read(&self, embedding: &[f32], named: Option<[f32; 3]>, looks: &[Option<Look>]) -> Result<AppearanceCue> {
         if embedding.len() != self.cfg.text_dim {
             let (expected, found) = (self.cfg.text_dim, embedding.len());
             return Err(RankerError::EmbeddingWidth { what: "instruction".to_owned(), expected, found });
@@ -240,13 +318,18 @@ impl AppearanceModel {
         if named.is_some_and(|c| !finite(&c)) {
             return Err(RankerError::Colour { what: "named".to_owned() });
         }
-        if let Some(i) = colours.iter().position(|c| c.is_some_and(|c| !finite(&c))) {
+        let carried_ok = |c: &Option<Carried>| c.is_none_or(|c| finite(&c.colour) && c.fill.is_finite());
+        let bad = |l: &Look| !finite(&l.clothing) || !carried_ok(&l.overhead) || !carried_ok(&l.beside);
+        if let Some(i) = looks.iter().position(|l| l.as_ref().is_some_and(bad)) {
             return Err(RankerError::Colour { what: format!("colours[{i}]") });
         }
         let device = groupjoin_nn::device();
         let text = Tensor::from_slice(embedding, (1, self.cfg.text_dim), &device)?;
-        let feats: Vec<f32> = colours.iter().flat_map(|c| colour_features(c.unwrap_or([0.0; 3]))).collect();
-        let feats = Tensor::from_vec(feats, (1, colours.len(), COLOUR_FEATURES), &device)?;
+        let width = self.cfg.person_features();
+        let unseen = Look::clothing([0.0; 3]);
+        let feats: Vec<f32> =
+            looks.iter().flat_map(|l| look_features(l.as_ref().unwrap_or(&unseen), self.cfg.carried)).collect();
+        let feats = Tensor::from_vec(feats, (1, looks.len(), width), &device)?;
         let named_t = if self.cfg.named_colour {
             let f = colour_features(named.unwrap_or([0.0; 3]));
             let flag = f32::from(u8::from(named.is_some()));
@@ -254,11 +337,15 @@ impl AppearanceModel {
         } else {
             None
         };
-        let (gate, matches) = self.forward(&text, &feats, named_t.as_ref().map(|(f, m)| (f, m)))?;
+        let (gate, matches, marks) = self.forward(&text, &feats, named_t.as_ref().map(|(f, m)| (f, m)))?;
         let gate = candle_nn::ops::sigmoid(&gate)?.to_vec1::<f32>()?[0];
         let probs = candle_nn::ops::sigmoid(&matches)?.squeeze(0)?.to_vec1::<f32>()?;
-        let matches = colours.iter().zip(probs).map(|(c, p)| c.map(|_| p)).collect();
-        Ok(AppearanceCue { gate, matches })
+        let marks = match marks {
+            Some(m) => candle_nn::ops::sigmoid(&m)?.to_vec1::<f32>()?[0],
+            None => 0.0,
+        };
+        let matches = looks.iter().zip(probs).map(|(c, p)| c.map(|_| p)).collect();
+        Ok(AppearanceCue { gate, matches, marks })
     }
 }
 
@@ -276,7 +363,23 @@ pub fn named_colour(lexicon: &groupjoin_text::colours::ColourLexicon, text: &str
     lexicon.find(text).map(|n| n.rgb.map(|c| f32::from(c) / 255.0))
 }
 
+/// The instruction whose sentence embedding the GeoEncoder ranks with when the cue marks
+/// the group by one member ([`AppearanceCue::marks_group`]); the instruction's own words
+/// still give the count, topology and viewpoint cues. An instruction that names a thing
+/// ("the group with the yellow umbrella") is far from every training instruction of the
+/// GeoEncoder, which then misjudges a group's extent around the marked person: on 200
+/// validation scenes (seed 12) with the marked person found, the candidates holding them
+/// ranked by the instruction's own embedding gave the exact group in 71 of 109, by this
+/// one in 93.
+pub const MARKED_GROUP_INSTRUCTION: &str = "Join the people.";
+
 impl AppearanceCue {
+    /// Whether the instruction names people by appearance and marks the group by one
+    /// member's thing (gate and marking both above one half).
+    pub fn marks_group(&self) -> bool {
+        self.gate > 0.5 && self.marks > 0.5
+    }
+
     /// The highest match among the people whose colour was seen.
     pub fn best_match(&self) -> Option<f32> {
         self.matches.iter().flatten().copied().reduce(f32::max)
@@ -284,15 +387,19 @@ impl AppearanceCue {
 
     /// Whether the instruction names people by appearance (gate above one half) and no
     /// seen person's match reaches `below`: nobody in view looks as described. `false`
-    /// when nobody's colour was seen.
+    /// when nobody's colour was seen, and for a group marked by one member's thing
+    /// ([`AppearanceCue::marks_group`]): a suitcase can stand behind its holder, so not
+    /// seeing the thing is no sign that it is absent (on validation scenes, every match
+    /// stayed below 0.05 in 19.5 % of the scenes whose named thing was there).
     pub fn describes_nobody(&self, below: f32) -> bool {
-        self.gate > 0.5 && self.best_match().is_some_and(|m| m < below)
+        self.gate > 0.5 && !self.marks_group() && self.best_match().is_some_and(|m| m < below)
     }
 
     /// The prior on each hypothesis (member ids) among people `ids` (the cue's order):
-    /// `weight * gate * dice`, where `dice` is the soft Dice overlap of the hypothesis's
-    /// seen members with the people the instruction describes. Zero everywhere when
-    /// nobody's colour was seen.
+    /// `weight * gate * ((1 - marks) * dice + marks * contains)`, where `dice` is the
+    /// soft Dice overlap of the hypothesis's seen members with the people the instruction
+    /// describes, and `contains` the highest match among its members (a group marked by
+    /// one member's thing). Zero everywhere when nobody's colour was seen.
     pub fn prior(&self, ids: &[PersonId], hypotheses: &[Vec<PersonId>], weight: f32) -> Vec<f32> {
         let described: f32 = self.matches.iter().flatten().sum();
         // Looked up by id once per member: a crowd has hundreds of people and candidates.
@@ -301,13 +408,15 @@ impl AppearanceCue {
         hypotheses
             .iter()
             .map(|h| {
-                let (mut hit, mut seen) = (0.0f32, 0usize);
+                let (mut hit, mut seen, mut best) = (0.0f32, 0usize, 0.0f32);
                 for p in h.iter().filter_map(|m| seen_match.get(m)) {
                     hit += p;
                     seen += 1;
+                    best = best.max(*p);
                 }
                 let denom = seen as f32 + described;
-                if denom > 0.0 { weight * self.gate * 2.0 * hit / denom } else { 0.0 }
+                let dice = if denom > 0.0 { 2.0 * hit / denom } else { 0.0 };
+                weight * self.gate * ((1.0 - self.marks) * dice + self.marks * best)
             })
             .collect()
     }
@@ -322,12 +431,15 @@ pub struct AppearanceSample {
     /// The colour the instruction names by the colour-name table ([`named_colour`]);
     /// read only by models with [`AppearanceConfig::named_colour`].
     pub named: Option<[f32; 3]>,
-    /// Per person, the colour seen (`None`: unseen; left out of the loss).
-    pub colours: Vec<Option<[f32; 3]>>,
+    /// Per person, what was seen of them (`None`: unseen; left out of the loss).
+    pub looks: Vec<Option<Look>>,
     /// The instruction names people by appearance.
     pub refers: bool,
+    /// The instruction marks the group by one member's thing ("the group with the yellow
+    /// umbrella"); read only by models with [`AppearanceConfig::carried`].
+    pub marks: bool,
     /// Per person, whether the instruction describes them (all false when it does not
-    /// refer).
+    /// refer; for a marked group, the member holding the thing).
     pub described: Vec<bool>,
 }
 
@@ -341,38 +453,43 @@ struct Batch {
     /// The named colours' features and their flags.
     named: (Tensor, Tensor),
     gate: Tensor,
+    /// Whether each scene marks its group by one member, and which scenes refer.
+    marks: (Tensor, Tensor),
     target: Tensor,
     /// Seen people of referring scenes.
     mask: Tensor,
 }
 
-fn batch(samples: &[&AppearanceSample], text_dim: usize) -> Result<Batch> {
+fn batch(samples: &[&AppearanceSample], cfg: &AppearanceConfig) -> Result<Batch> {
     let device = groupjoin_nn::device();
-    let (b, p) = (samples.len(), samples.iter().map(|s| s.colours.len()).max().unwrap_or(0).max(1));
-    let (mut text, mut feats) = (Vec::with_capacity(b * text_dim), vec![0.0f32; b * p * COLOUR_FEATURES]);
+    let (text_dim, width) = (cfg.text_dim, cfg.person_features());
+    let (b, p) = (samples.len(), samples.iter().map(|s| s.looks.len()).max().unwrap_or(0).max(1));
+    let (mut text, mut feats) = (Vec::with_capacity(b * text_dim), vec![0.0f32; b * p * width]);
     let (mut target, mut mask) = (vec![0.0f32; b * p], vec![0.0f32; b * p]);
     let (mut named, mut flags) = (Vec::with_capacity(b * COLOUR_FEATURES), Vec::with_capacity(b));
     for (i, s) in samples.iter().enumerate() {
-        if s.embedding.len() != text_dim || s.described.len() != s.colours.len() {
+        if s.embedding.len() != text_dim || s.described.len() != s.looks.len() {
             return Err(RankerError::BadSample { index: i });
         }
         text.extend_from_slice(&s.embedding);
         named.extend(colour_features(s.named.unwrap_or([0.0; 3])));
         flags.push(f32::from(u8::from(s.named.is_some())));
-        for (j, c) in s.colours.iter().enumerate() {
-            let Some(c) = c else { continue };
-            let at = (i * p + j) * COLOUR_FEATURES;
-            feats[at..at + COLOUR_FEATURES].copy_from_slice(&colour_features(*c));
+        for (j, l) in s.looks.iter().enumerate() {
+            let Some(l) = l else { continue };
+            let at = (i * p + j) * width;
+            feats[at..at + width].copy_from_slice(&look_features(l, cfg.carried));
             target[i * p + j] = f32::from(u8::from(s.described[j]));
             mask[i * p + j] = f32::from(u8::from(s.refers));
         }
     }
-    let gate: Vec<f32> = samples.iter().map(|s| f32::from(u8::from(s.refers))).collect();
+    let flag =
+        |f: fn(&AppearanceSample) -> bool| -> Vec<f32> { samples.iter().map(|s| f32::from(u8::from(f(s)))).collect() };
     Ok(Batch {
         text: Tensor::from_vec(text, (b, text_dim), &device)?,
-        feats: Tensor::from_vec(feats, (b, p, COLOUR_FEATURES), &device)?,
+        feats: Tensor::from_vec(feats, (b, p, width), &device)?,
         named: (Tensor::from_vec(named, (b, COLOUR_FEATURES), &device)?, Tensor::from_vec(flags, (b, 1), &device)?),
-        gate: Tensor::from_vec(gate, b, &device)?,
+        gate: Tensor::from_vec(flag(|s| s.refers), b, &device)?,
+        marks: (Tensor::from_vec(flag(|s| s.marks), b, &device)?, Tensor::from_vec(flag(|s| s.refers), b, &device)?),
         target: Tensor::from_vec(target, (b, p), &device)?,
         mask: Tensor::from_vec(mask, (b, p), &device)?,
     })
@@ -402,18 +519,26 @@ fn bce(logits: &Tensor, targets: &Tensor, weights: &Tensor) -> Result<Tensor> {
     Ok(total.div(&count)?)
 }
 
-/// The loss of one batch: the gate's cross-entropy plus the matches'.
+/// The losses of one batch: the gate's cross-entropy, the matches' and, for a model
+/// with [`AppearanceConfig::carried`], the marking's on the referring scenes; the total
+/// first.
 ///
 /// # Errors
 /// [`RankerError::BadSample`] for a malformed sample, candle's.
-pub fn batch_loss(model: &AppearanceModel, samples: &[&AppearanceSample]) -> Result<(Tensor, f32, f32)> {
-    let b = batch(samples, model.cfg.text_dim)?;
+pub fn batch_loss(model: &AppearanceModel, samples: &[&AppearanceSample]) -> Result<(Tensor, [f32; 3])> {
+    let b = batch(samples, &model.cfg)?;
     let named = model.cfg.named_colour.then_some((&b.named.0, &b.named.1));
-    let (gate, matches) = model.forward(&b.text, &b.feats, named)?;
+    let (gate, matches, marks) = model.forward(&b.text, &b.feats, named)?;
     let gate_loss = bce(&gate, &b.gate, &b.gate.ones_like()?)?;
     let match_loss = bce(&matches, &b.target, &b.mask)?;
-    let total = (&gate_loss + &match_loss)?;
-    Ok((total, gate_loss.to_scalar()?, match_loss.to_scalar()?))
+    let mut total = (&gate_loss + &match_loss)?;
+    let mut mark_loss = 0.0;
+    if let Some(m) = marks {
+        let loss = bce(&m, &b.marks.0, &b.marks.1)?;
+        mark_loss = loss.to_scalar()?;
+        total = (total + loss)?;
+    }
+    Ok((total, [gate_loss.to_scalar()?, match_loss.to_scalar()?, mark_loss]))
 }
 
 /// Builds an appearance model in `varmap`, seeds it from `opts.seed` and trains it on
@@ -441,8 +566,12 @@ where
         opts,
         |chunk| {
             let samples: Vec<&AppearanceSample> = chunk.iter().map(|&i| &train[i]).collect();
-            let (total, gate, matches) = batch_loss(&model, &samples)?;
-            Ok(BatchLoss { total, parts: vec![("gate", gate), ("matches", matches)] })
+            let (total, [gate, matches, marks]) = batch_loss(&model, &samples)?;
+            let mut parts = vec![("gate", gate), ("matches", matches)];
+            if model.cfg.carried {
+                parts.push(("marks", marks));
+            }
+            Ok(BatchLoss { total, parts })
         },
         |epoch| validate(&model, epoch),
     )?;
@@ -455,36 +584,52 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     fn tiny(named_colour: bool) -> AppearanceConfig {
-        AppearanceConfig { text_dim: 6, hidden: 8, key_dim: 4, fusion_weight: 1.0, named_colour, nobody_below: None }
+        AppearanceConfig {
+            text_dim: 6,
+            hidden: 8,
+            key_dim: 4,
+            fusion_weight: 1.0,
+            named_colour,
+            nobody_below: None,
+            carried: false,
+        }
     }
 
     fn sample(rng: &mut rand_chacha::ChaCha8Rng, refers: bool) -> AppearanceSample {
         let n = rng.random_range(2..6);
-        let colours: Vec<Option<[f32; 3]>> =
-            (0..n).map(|i| (i != 1).then(|| std::array::from_fn(|_| rng.random_range(0.0..1.0)))).collect();
+        let mut colour = || -> [f32; 3] { std::array::from_fn(|_| rng.random_range(0.0..1.0)) };
+        let looks: Vec<Option<Look>> = (0..n)
+            .map(|i| {
+                let overhead = (i == 2).then(|| Carried { colour: colour(), fill: 0.6 });
+                (i != 1).then(|| Look { clothing: colour(), overhead, beside: None })
+            })
+            .collect();
         let described = (0..n).map(|i| refers && i % 2 == 0).collect();
         let mut embedding = vec![0.0; 6];
         embedding[usize::from(refers)] = 1.0;
-        AppearanceSample { embedding, named: None, colours, refers, described }
+        AppearanceSample { embedding, named: None, looks, refers, marks: refers && n % 2 == 0, described }
     }
 
     #[test]
     fn every_variable_gets_a_gradient() {
         for named_colour in [false, true] {
-            every_variable_gets_a_gradient_with(named_colour);
+            for carried in [false, true] {
+                every_variable_gets_a_gradient_with(AppearanceConfig { carried, ..tiny(named_colour) });
+            }
         }
     }
 
-    fn every_variable_gets_a_gradient_with(named_colour: bool) {
+    fn every_variable_gets_a_gradient_with(cfg: AppearanceConfig) {
         let varmap = VarMap::new();
         let device = groupjoin_nn::device();
-        let model =
-            AppearanceModel::new(&tiny(named_colour), VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
+        let model = AppearanceModel::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
         groupjoin_nn::train::reseed(&varmap, 1, RESEED).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         let mut samples: Vec<AppearanceSample> = (0..6).map(|i| sample(&mut rng, i % 2 == 0)).collect();
-        // Referring scenes with and without a named colour: both match paths are used.
+        // Referring scenes with and without a named colour, marked and not: every path.
         samples[0].named = Some([0.9, 0.1, 0.1]);
+        samples[0].marks = true;
+        samples[2].marks = false;
         let refs: Vec<&AppearanceSample> = samples.iter().collect();
         let (loss, ..) = batch_loss(&model, &refs).unwrap();
         let grads = loss.backward().unwrap();
@@ -504,8 +649,9 @@ mod tests {
         let model = AppearanceModel::new(&tiny(true), VarBuilder::from_varmap(&varmap, DType::F32, &device)).unwrap();
         groupjoin_nn::train::reseed(&varmap, 3, RESEED).unwrap();
         let red = [0.8, 0.1, 0.1];
-        let colours = [Some([0.1, 0.2, 0.8]), Some(red), None, Some([0.9, 0.9, 0.9])];
+        let colours = [Some([0.1, 0.2, 0.8]), Some(red), None, Some([0.9, 0.9, 0.9])].map(|c| c.map(Look::clothing));
         let cue = model.read(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], Some(red), &colours).unwrap();
+        assert_eq!(cue.marks, 0.0, "a colour-only model never marks");
         let m: Vec<f32> = cue.matches.iter().map(|m| m.unwrap_or(-1.0)).collect();
         assert!(m[1] > m[0] && m[1] > m[3], "{m:?}");
         assert_eq!(cue.matches[2], None);
@@ -528,7 +674,7 @@ mod tests {
     fn a_config_from_before_the_colour_table_reads_as_without_it() {
         let old = r#"{"text_dim": 384, "hidden": 64, "key_dim": 16, "fusion_weight": 4.0}"#;
         let cfg: AppearanceConfig = serde_json::from_str(old).unwrap();
-        assert!(!cfg.named_colour);
+        assert!(!cfg.named_colour && !cfg.carried);
         assert_eq!((cfg.fusion_weight, cfg.nobody_below), (4.0, None));
         let bad = AppearanceConfig { nobody_below: Some(1.5), ..tiny(false) };
         let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &groupjoin_nn::device());
@@ -540,14 +686,20 @@ mod tests {
         let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &groupjoin_nn::device());
         let model = AppearanceModel::new(&tiny(true), vb).unwrap();
         let text = [0.0f32; 6];
-        let fine = [Some([0.2, 0.4, 0.6]), None];
+        let fine = [Some(Look::clothing([0.2, 0.4, 0.6])), None];
         assert!(model.read(&text, Some([0.9, 0.1, 0.1]), &fine).is_ok());
         let what = |r: Result<AppearanceCue>| match r {
             Err(RankerError::Colour { what }) => what,
             other => panic!("{other:?}"),
         };
         assert_eq!(what(model.read(&text, Some([f32::NAN, 0.1, 0.1]), &fine)), "named");
-        assert_eq!(what(model.read(&text, None, &[None, Some([0.1, f32::INFINITY, 0.1])])), "colours[1]");
+        assert_eq!(
+            what(model.read(&text, None, &[None, Some(Look::clothing([0.1, f32::INFINITY, 0.1]))])),
+            "colours[1]"
+        );
+        let nan_fill =
+            Look { overhead: Some(Carried { colour: [0.5; 3], fill: f32::NAN }), ..Look::clothing([0.5; 3]) };
+        assert_eq!(what(model.read(&text, None, &[Some(nan_fill)])), "colours[0]");
     }
 
     #[test]
@@ -564,7 +716,7 @@ mod tests {
 
     #[test]
     fn the_prior_favours_the_described_group_and_is_zero_without_a_gate() {
-        let cue = AppearanceCue { gate: 1.0, matches: vec![Some(0.95), Some(0.9), Some(0.05), None] };
+        let cue = AppearanceCue { gate: 1.0, matches: vec![Some(0.95), Some(0.9), Some(0.05), None], marks: 0.0 };
         let ids = [10, 11, 12, 13];
         let prior = cue.prior(&ids, &[vec![10, 11], vec![10, 11, 12], vec![12, 13]], 1.0);
         assert!(prior[0] > prior[1] && prior[1] > prior[2], "{prior:?}");
@@ -572,8 +724,38 @@ mod tests {
         assert!(!cue.describes_nobody(0.5) && cue.describes_nobody(0.99));
         let quiet = AppearanceCue { gate: 0.0, ..cue };
         assert!(!quiet.describes_nobody(0.99));
-        let unseen = AppearanceCue { gate: 1.0, matches: vec![None, None] };
+        let unseen = AppearanceCue { gate: 1.0, matches: vec![None, None], marks: 0.0 };
+        let marked = AppearanceCue { gate: 1.0, matches: vec![Some(0.01)], marks: 0.9 };
+        assert!(marked.marks_group() && !marked.describes_nobody(0.5), "a hidden thing is not an absent one");
         assert!(!unseen.describes_nobody(0.99));
         assert!(quiet.prior(&ids, &[vec![10, 11]], 1.0).iter().all(|&p| p == 0.0));
+    }
+
+    #[test]
+    fn a_marked_group_is_any_candidate_that_holds_the_marked_person() {
+        // Person 10 holds the named umbrella; the group is 10, 11, 12.
+        let cue =
+            AppearanceCue { gate: 1.0, matches: vec![Some(0.95), Some(0.05), Some(0.05), Some(0.02)], marks: 1.0 };
+        let ids = [10, 11, 12, 13];
+        let prior = cue.prior(&ids, &[vec![10], vec![10, 11, 12], vec![11, 12, 13]], 1.0);
+        assert!((prior[0] - prior[1]).abs() < 1e-6 && prior[1] > prior[2] + 0.8, "{prior:?}");
+        // Described as all members, the lone holder would be the best candidate.
+        let dice = AppearanceCue { marks: 0.0, ..cue }.prior(&ids, &[vec![10], vec![10, 11, 12]], 1.0);
+        assert!(dice[0] > dice[1], "{dice:?}");
+    }
+
+    #[test]
+    fn slot_features_hold_the_clothing_and_what_is_carried() {
+        let look = Look {
+            clothing: [0.8, 0.1, 0.1],
+            overhead: Some(Carried { colour: [0.9, 0.9, 0.1], fill: 0.5 }),
+            beside: None,
+        };
+        assert_eq!(look_features(&look, false), colour_features(look.clothing).to_vec());
+        let f = look_features(&look, true);
+        assert_eq!(f.len(), SLOTS * SLOT_FEATURES);
+        assert_eq!(&f[..COLOUR_FEATURES], &colour_features(look.clothing));
+        assert_eq!((f[COLOUR_FEATURES], f[2 * SLOT_FEATURES - 1], f[3 * SLOT_FEATURES - 1]), (1.0, 0.5, 0.0));
+        assert!(f[2 * SLOT_FEATURES..3 * SLOT_FEATURES - 1].iter().all(|&v| v == 0.0));
     }
 }

@@ -1,14 +1,17 @@
-//! Clothing colours for simulated people, and instructions that name the target by them
-//! ("Join the two people in red."): the appearance cue of issue 15, which the ranker
-//! reads from an RGB-D frame without SigLIP2 weights (the paper's section "Hypothesis
-//! Ranking" has the image tower see what geometry cannot).
+//! Clothing colours and carried things (open umbrellas, suitcases) for simulated people,
+//! and instructions that name the target by them ("Join the two people in red.", "Join
+//! the group with the yellow umbrella."): the appearance cue of issue 15, which the
+//! ranker reads from an RGB-D frame without SigLIP2 weights (the paper's section
+//! "Hypothesis Ranking" has the image tower see what geometry cannot).
 //!
 //! [`dress`] works on a scene [`simulate_detailed`](crate::simulate_detailed) already
 //! made, with its own random stream, so every geometric scene stays exactly what it was.
 //! The shifted split holds out templates and colour names, as the rest of the broad
 //! language does ([`Split`]).
 
-use groupjoin_geometry::appearance::{BODY_HEIGHT, BODY_RADIUS, ColourParams, body_box, person_colour};
+use groupjoin_geometry::appearance::{
+    BODY_HEIGHT, BODY_RADIUS, CarriedParams, ColourParams, Look, PersonView, body_box, person_look,
+};
 use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::render::{Cylinder, RenderScene, Wall, render_rgbd};
 use groupjoin_geometry::{Camera, Intrinsics, Mount};
@@ -116,17 +119,92 @@ pub struct Dressed {
     pub palette: Vec<usize>,
     /// The instruction naming the target by its colour (`None` when not asked for).
     pub instruction: Option<String>,
-    /// The target's colour (always set when `instruction` is).
+    /// The colour the instruction names: the target's clothing, or the carried thing's
+    /// (`None` without an instruction, or for "the group with the umbrella").
     pub colour: Option<Colour>,
+    /// What each person carries, in the scene's `people` order.
+    pub carried: Vec<Option<Carrying>>,
+    /// Who the instruction describes: every member of the target ([`Reference::Clothing`])
+    /// or the one member holding the named thing ([`Reference::Carried`]). Ids.
+    pub described: Vec<u32>,
 }
 
-/// Dresses `sim`'s people. With `refer`, the target group wears one colour nobody else
-/// in a group wears, a third of scenes have one other person in it too (a bystander or
-/// another group's member, so that the cue names a group, not a colour), and the
-/// instruction names it by that colour; a third of the other groups wear a colour of
-/// their own. Without `refer` the target may wear one colour too, so that a uniform
-/// colour alone does not give it away.
-pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, refer: bool) -> Dressed {
+/// How an instruction names the target by its appearance, if it does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Reference {
+    /// It does not: the scene's own geometric instruction is kept.
+    #[default]
+    None,
+    /// By the clothing colour all members wear ("the two people in red").
+    Clothing,
+    /// By a thing one member carries ("the group with the yellow umbrella").
+    Carried,
+}
+
+/// A kind of thing people carry, as the renderer draws it and instructions name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CarriedKind {
+    /// An open umbrella held over the head.
+    Umbrella,
+    /// A suitcase standing on the floor at the person's side.
+    Suitcase,
+}
+
+impl CarriedKind {
+    /// Every kind.
+    pub const ALL: [Self; 2] = [Self::Umbrella, Self::Suitcase];
+
+    /// Names in the training language, then the shifted split's held-out names.
+    pub fn names(self, split: Split) -> &'static [&'static str] {
+        match (self, split) {
+            (Self::Umbrella, Split::InDistribution) => {
+                &["umbrella", "open umbrella", "brolly", "rain umbrella", "golf umbrella", "big umbrella"]
+            }
+            (Self::Umbrella, Split::Shifted) => &["parasol", "sunshade"],
+            (Self::Suitcase, Split::InDistribution) => &[
+                "suitcase",
+                "rolling suitcase",
+                "luggage bag",
+                "travel bag",
+                "roller bag",
+                "wheeled case",
+                "piece of luggage",
+            ],
+            (Self::Suitcase, Split::Shifted) => &["trolley case", "carry-on"],
+        }
+    }
+}
+
+/// A thing one person carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Carrying {
+    /// What it is.
+    pub kind: CarriedKind,
+    /// Its [`PALETTE`] colour.
+    pub palette: usize,
+    /// Its own shade.
+    pub rgb: [u8; 3],
+    /// Where it stands relative to the person's position (a suitcase at their side;
+    /// zero for an umbrella over the head), metres.
+    pub offset: [f64; 2],
+}
+
+/// Dresses `sim`'s people and gives some of them things to carry, named by `reference`:
+/// - [`Reference::Clothing`]: the target group wears one colour nobody else in a group
+///   wears, a third of scenes have one other person in it too (a bystander or another
+///   group's member, so that the cue names a group, not a colour), and the instruction
+///   names it by that colour;
+/// - [`Reference::Carried`]: one member of the target carries a thing in a colour
+///   nobody else's thing of that kind has (a third of scenes have an outsider carrying
+///   the same kind in another colour, and the colour may be someone's clothing), and the
+///   instruction names the thing, by its colour unless it is the only one of its kind;
+/// - [`Reference::None`]: the target may wear one colour too, so that a uniform colour
+///   alone does not give it away.
+///
+/// In every case a third of the other groups wear a colour of their own, and about one
+/// person in eight carries something, so that carrying alone does not mark the target.
+pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, reference: Reference) -> Dressed {
+    let refer = reference == Reference::Clothing;
     let ids: Vec<u32> = sim.scene.people.iter().map(|p| p.id).collect();
     let index = |id: u32| ids.iter().position(|&i| i == id);
     let target = rng.random_range(0..PALETTE.len());
@@ -144,7 +222,79 @@ pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, refer:
     }
     let colours = base.iter().map(|&c| jitter(rng, PALETTE[c].rgb)).collect();
     let instruction = refer.then(|| instruction(rng, split, sim, PALETTE[target]));
-    Dressed { colours, palette: base, instruction, colour: refer.then_some(PALETTE[target]) }
+    let described = if refer { sim.groups[0].members.clone() } else { Vec::new() };
+    let carried: Vec<Option<Carrying>> = sim
+        .scene
+        .people
+        .iter()
+        .map(|p| {
+            rng.random_bool(0.12).then(|| {
+                let (kind, palette) = (rng_kind(rng), rng.random_range(0..PALETTE.len()));
+                carrying(rng, kind, palette, p.yaw)
+            })
+        })
+        .collect();
+    let mut dressed =
+        Dressed { colours, palette: base, instruction, colour: refer.then_some(PALETTE[target]), carried, described };
+    if reference == Reference::Carried {
+        mark_by_carried(rng, sim, split, &mut dressed, &outsiders);
+    }
+    dressed
+}
+
+fn rng_kind<R: Rng + ?Sized>(rng: &mut R) -> CarriedKind {
+    CarriedKind::ALL[rng.random_range(0..CarriedKind::ALL.len())]
+}
+
+/// A thing of `kind` in `palette`'s colour, for a person facing `yaw`: a suitcase at
+/// their left or right side (anywhere around them when their facing is unknown).
+fn carrying<R: Rng + ?Sized>(rng: &mut R, kind: CarriedKind, palette: usize, yaw: Option<f64>) -> Carrying {
+    let rgb = jitter(rng, PALETTE[palette % PALETTE.len()].rgb);
+    let side = match yaw {
+        Some(y) => y + if rng.random_bool(0.5) { 1.0 } else { -1.0 } * std::f64::consts::FRAC_PI_2,
+        None => rng.random_range(0.0..std::f64::consts::TAU),
+    };
+    let offset = match kind {
+        CarriedKind::Umbrella => [0.0, 0.0],
+        CarriedKind::Suitcase => [SUITCASE_OFFSET * side.cos(), SUITCASE_OFFSET * side.sin()],
+    };
+    Carrying { kind, palette: palette % PALETTE.len(), rgb, offset }
+}
+
+/// How far a suitcase stands from its owner's axis, metres.
+const SUITCASE_OFFSET: f64 = 0.42;
+
+/// Gives one member of the target a thing nobody else has in its colour, and names it.
+fn mark_by_carried<R: Rng + ?Sized>(
+    rng: &mut R,
+    sim: &Simulated,
+    split: Split,
+    dressed: &mut Dressed,
+    outsiders: &[usize],
+) {
+    let people = &sim.scene.people;
+    let members: Vec<usize> = (0..people.len()).filter(|&i| sim.groups[0].members.contains(&people[i].id)).collect();
+    let Some(&holder) = members.get(rng.random_range(0..members.len().max(1))) else { return };
+    let (kind, colour) = (rng_kind(rng), rng.random_range(0..PALETTE.len()));
+    // Nobody else holds the same thing in the same colour; the other members hold nothing
+    // of the kind, so that one holder marks the group.
+    for (i, c) in dressed.carried.iter_mut().enumerate() {
+        if c.is_some_and(|c| c.kind == kind && (c.palette == colour || members.contains(&i))) {
+            *c = None;
+        }
+    }
+    dressed.carried[holder] = Some(carrying(rng, kind, colour, people[holder].yaw));
+    if !outsiders.is_empty() && rng.random_bool(1.0 / 3.0) {
+        let o = outsiders[rng.random_range(0..outsiders.len())];
+        let other = other_than(rng, colour);
+        dressed.carried[o] = Some(carrying(rng, kind, other, people[o].yaw));
+    }
+    let only_one = dressed.carried.iter().flatten().filter(|c| c.kind == kind).count() == 1;
+    let by_colour = !only_one || rng.random_bool(0.6);
+    let named = by_colour.then_some(PALETTE[colour]);
+    dressed.instruction = Some(carried_instruction(rng, split, sim, kind, named));
+    dressed.colour = named;
+    dressed.described = vec![people[holder].id];
 }
 
 /// A palette index other than `not`.
@@ -172,6 +322,94 @@ pub fn instruction<R: Rng + ?Sized>(rng: &mut R, split: Split, sim: &Simulated, 
     if sim.groups[0].topology == Topology::Queue && rng.random_bool(0.3) {
         text = text.replace("Join", "Get in line with");
     }
+    let typos = if split == Split::Shifted { 0.2 } else { 0.1 };
+    if rng.random_bool(typos) { with_typos(rng, &text, 0.3) } else { text }
+}
+
+/// Training templates naming the target by a thing one member carries; `{c}` is the
+/// colour word (dropped with its space when the thing is named by kind alone), `{o}` the
+/// thing, `{n}` a count, `{g}` a group noun.
+const CARRIED_TEMPLATES: [&str; 40] = [
+    "Join the group with the {c} {o}.",
+    "Join the {g} with the {c} {o}.",
+    "Go to the people with the {c} {o}.",
+    "Join the ones where someone has a {c} {o}.",
+    "Stand with the {g} that has the {c} {o}.",
+    "Join the person with the {c} {o} and their group.",
+    "Find the {c} {o} and join that group.",
+    "Please join the {n} people with the {c} {o}.",
+    "Join the group the {c} {o} belongs to.",
+    "I'm with the people with the {c} {o}; take me there.",
+    "Can you join the {g} with a {c} {o}?",
+    "Take me to the {c} {o} group.",
+    "Join my friends, the ones with the {c} {o}.",
+    "Get me over to the group with the {c} {o}, please.",
+    "The group with the {c} {o}: join them.",
+    "Join whoever is with the {c} {o}.",
+    "Join the {g} where one of them has a {c} {o}.",
+    "Look for a {c} {o} and join those people.",
+    "Join the {n} with the {c} {o}.",
+    "Please go stand with the group that has a {c} {o}.",
+    "Move over to the {g} with the {c} {o}.",
+    "Join the group carrying a {c} {o}.",
+    "My party has a {c} {o}; join them.",
+    "Join up with the {g} that brought a {c} {o}.",
+    "We're meeting the group with the {c} {o}.",
+    "Join the {c} {o} people.",
+    "Head for the people who have the {c} {o}.",
+    "Go join the {g}, the one with a {c} {o}.",
+    "Join the people around the person with the {c} {o}.",
+    "The {c} {o} marks my group; join them.",
+    "Join the group of the one holding the {c} {o}.",
+    "Someone in my group has a {c} {o}; go join them.",
+    "Join the {g} including the person with a {c} {o}.",
+    "Find whoever owns the {c} {o} and join their group.",
+    "Join the group standing with a {c} {o}.",
+    "Take me to the people who brought the {c} {o}.",
+    "Can you find the {c} {o} and join the group there?",
+    "Join the group that came with a {c} {o}.",
+    "See the {c} {o}? Join those people.",
+    "Join the {n} people, one of them with a {c} {o}.",
+];
+
+/// Held-out templates of the shifted split.
+const SHIFTED_CARRIED_TEMPLATES: [&str; 8] = [
+    "Could you head over to whoever has the {c} {o}?",
+    "The folks with a {c} {o} are my group; go join them.",
+    "Spot the {c} {o} and join its group.",
+    "Join the party that's got a {c} {o}.",
+    "Over to the {g} with that {c} {o}, please.",
+    "Take me to the {n} around the {c} {o}.",
+    "My friends have a {c} {o}; join them.",
+    "Join the bunch with the {c} {o}.",
+];
+
+/// An instruction naming `sim`'s target by a thing of `kind` one member carries, by
+/// `colour` when given, in `split`'s language.
+pub fn carried_instruction<R: Rng + ?Sized>(
+    rng: &mut R,
+    split: Split,
+    sim: &Simulated,
+    kind: CarriedKind,
+    colour: Option<Colour>,
+) -> String {
+    let templates: &[&str] = match split {
+        Split::InDistribution => &CARRIED_TEMPLATES,
+        Split::Shifted => &SHIFTED_CARRIED_TEMPLATES,
+    };
+    let name = colour.map(|c| match split {
+        Split::InDistribution => *pick(rng, c.names),
+        Split::Shifted => *pick(rng, c.shifted_names),
+    });
+    let thing = *pick(rng, kind.names(split));
+    let count = NUMBER_WORDS.get(sim.groups[0].members.len()).copied().unwrap_or("many");
+    let noun = *pick(rng, nouns(sim.groups[0].topology));
+    let template = pick(rng, templates);
+    let text = match name {
+        Some(c) => template.replace("{c}", c),
+        None => template.replace("{c} ", ""),
+    };
+    let text = text.replace("{o}", thing).replace("{n}", count).replace("{g}", noun);
     let typos = if split == Split::Shifted { 0.2 } else { 0.1 };
     if rng.random_bool(typos) { with_typos(rng, &text, 0.3) } else { text }
 }
@@ -251,10 +489,12 @@ impl Lighting {
     }
 }
 
-/// The scene as the renderer sees it: people as cylinders in their `colours` (the
-/// scene's `people` order; people without a position are left out), circular obstacles
-/// as grey pillars, landmarks and polygon obstacles as low walls, all under `lighting`.
-pub fn world(scene: &Scene, colours: &[[u8; 3]], lighting: &Lighting, max_range: f64) -> RenderScene {
+/// The scene as the renderer sees it: people as cylinders in their clothing colours and
+/// what they carry (`dressed`; people without a position are left out), circular
+/// obstacles as grey pillars, landmarks and polygon obstacles as low walls, all under
+/// `lighting`.
+pub fn world(scene: &Scene, dressed: &Dressed, lighting: &Lighting, max_range: f64) -> RenderScene {
+    let colours = &dressed.colours;
     let grey = lighting.apply([110, 110, 110]);
     let mut cylinders: Vec<Cylinder> = scene
         .people
@@ -262,9 +502,18 @@ pub fn world(scene: &Scene, colours: &[[u8; 3]], lighting: &Lighting, max_range:
         .zip(colours)
         .filter_map(|(p, &c)| {
             let center = p.position()?;
-            Some(Cylinder { center, radius: BODY_RADIUS, height: BODY_HEIGHT, color: lighting.apply(c) })
+            Some(Cylinder { center, radius: BODY_RADIUS, base: 0.0, height: BODY_HEIGHT, color: lighting.apply(c) })
         })
         .collect();
+    for (p, c) in scene.people.iter().zip(&dressed.carried) {
+        let (Some(at), Some(c)) = (p.position(), c) else { continue };
+        let center = Point2::new(at.x + c.offset[0], at.y + c.offset[1]);
+        let (radius, base, height) = match c.kind {
+            CarriedKind::Umbrella => UMBRELLA,
+            CarriedKind::Suitcase => SUITCASE,
+        };
+        cylinders.push(Cylinder { center, radius, base, height, color: lighting.apply(c.rgb) });
+    }
     let mut walls = Vec::new();
     let mut outline = |poly: &[[f64; 2]], height: f64| {
         for (k, a) in poly.iter().enumerate() {
@@ -275,7 +524,13 @@ pub fn world(scene: &Scene, colours: &[[u8; 3]], lighting: &Lighting, max_range:
     for o in &scene.obstacles {
         match o {
             ObstacleSpec::Circle(c) => {
-                cylinders.push(Cylinder { center: Point2::new(c.x, c.y), radius: c.r, height: 0.9, color: grey });
+                cylinders.push(Cylinder {
+                    center: Point2::new(c.x, c.y),
+                    radius: c.r,
+                    base: 0.0,
+                    height: 0.9,
+                    color: grey,
+                });
             }
             ObstacleSpec::Polygon(poly) => outline(poly, 0.9),
         }
@@ -290,28 +545,41 @@ pub fn world(scene: &Scene, colours: &[[u8; 3]], lighting: &Lighting, max_range:
     }
 }
 
-/// What the robot's surround rig sees of each person's clothing: the [`world`] rendered
-/// from every camera of `rig`, and each person's colour read by [`person_colour`] from
-/// the first view that holds them whole, at the depth their position gives. `None` for a
-/// person no view holds, or whom others hide. In the scene's `people` order.
+/// An open umbrella's canopy over its holder: radius, height of its rim above the
+/// ground, depth, metres.
+const UMBRELLA: (f64, f64, f64) = (0.45, 1.9, 0.22);
+/// A suitcase standing on the floor: radius, base, height, metres (below the torso, whose
+/// colour [`ColourParams`] reads above 0.5 m).
+const SUITCASE: (f64, f64, f64) = (0.18, 0.0, 0.5);
+
+/// What the robot's surround rig sees of each person: the [`world`] rendered from every
+/// camera of `rig`, and each person's clothing colour and carried things read by
+/// [`person_look`] from the first view that holds them whole, at the depth their
+/// position gives. `None` for a person no view holds, or whom others hide. In the
+/// scene's `people` order.
 ///
 /// # Errors
 /// The renderer's, for a bad rig.
 pub fn observe(
     scene: &Scene,
-    colours: &[[u8; 3]],
+    dressed: &Dressed,
     lighting: &Lighting,
     rig: &Rig,
-) -> groupjoin_geometry::Result<Vec<Option<[f32; 3]>>> {
+) -> groupjoin_geometry::Result<Vec<Option<Look>>> {
     let robot = scene.robot.pose();
-    let world = world(scene, colours, lighting, rig.max_range);
+    let world = world(scene, dressed, lighting, rig.max_range);
     let mut seen = vec![None; scene.people.len()];
+    let (colour, carried) = (ColourParams::default(), CarriedParams::default());
     for camera in rig.cameras()? {
         let frame = render_rgbd(&world, &camera, &robot, 0.001)?;
         for (i, p) in scene.people.iter().enumerate() {
             let Some(at) = p.position().filter(|_| seen[i].is_none()) else { continue };
-            let Some((bbox, axis)) = body_box(&camera, &robot, at) else { continue };
-            seen[i] = person_colour(&frame.rgb, &frame.depth, &bbox, Some(axis), &ColourParams::default());
+            if body_box(&camera, &robot, at).is_none() {
+                continue;
+            }
+            let view =
+                PersonView { rgb: &frame.rgb, depth: &frame.depth, camera: &camera, robot: &robot, position: at };
+            seen[i] = person_look(&view, None, &colour, &carried);
         }
     }
     Ok(seen)
@@ -329,7 +597,7 @@ mod tests {
         for seed in 0..20 {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let sim = simulate_detailed(&mut rng, &params, "a").unwrap();
-            let d = dress(&mut rng, &sim, Split::InDistribution, true);
+            let d = dress(&mut rng, &sim, Split::InDistribution, Reference::Clothing);
             let colour = d.colour.unwrap();
             let near =
                 |rgb: [u8; 3]| rgb.iter().zip(colour.rgb).all(|(&a, b)| (i32::from(a) - i32::from(b)).abs() <= 32);
@@ -351,10 +619,10 @@ mod tests {
         let params = SimParams::broad_grounding(Split::InDistribution);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let sim = simulate_detailed(&mut rng, &params, "a").unwrap();
-        let d = dress(&mut rng, &sim, Split::InDistribution, true);
+        let d = dress(&mut rng, &sim, Split::InDistribution, Reference::Clothing);
         let light = Lighting { brightness: 1.0, tint: [1.0; 3] };
-        let seen = observe(&sim.scene, &d.colours, &light, &Rig::default()).unwrap();
-        let read: Vec<_> = seen.iter().zip(&d.colours).filter_map(|(s, c)| s.map(|s| (s, c))).collect();
+        let seen = observe(&sim.scene, &d, &light, &Rig::default()).unwrap();
+        let read: Vec<_> = seen.iter().zip(&d.colours).filter_map(|(s, c)| s.map(|s| (s.clothing, c))).collect();
         assert!(read.len() * 10 >= seen.len() * 7, "{} of {} people read", read.len(), seen.len());
         // Distance shading darkens, but the dominant channel survives.
         let argmax = |v: [f32; 3]| (0..3).max_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap();
@@ -363,10 +631,52 @@ mod tests {
     }
 
     #[test]
+    fn one_member_carries_the_named_thing_and_the_rig_sees_it() {
+        let params = SimParams::broad_grounding(Split::InDistribution);
+        let light = Lighting { brightness: 1.0, tint: [1.0; 3] };
+        let (mut holders_seen, mut holders, mut empty_seen, mut empty) = (0, 0, 0, 0);
+        for seed in 0..12 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let sim = simulate_detailed(&mut rng, &params, "a").unwrap();
+            let d = dress(&mut rng, &sim, Split::InDistribution, Reference::Carried);
+            assert_eq!(d.described.len(), 1);
+            let holder = sim.scene.people.iter().position(|p| p.id == d.described[0]).unwrap();
+            assert!(sim.groups[0].members.contains(&d.described[0]));
+            let thing = d.carried[holder].unwrap();
+            let text = d.instruction.clone().unwrap();
+            if let Some(c) = d.colour {
+                assert_eq!(c, PALETTE[thing.palette]);
+                let same = d.carried.iter().flatten().filter(|o| o.kind == thing.kind && o.palette == thing.palette);
+                assert_eq!(same.count(), 1, "{text}");
+            }
+            let seen = observe(&sim.scene, &d, &light, &Rig::default()).unwrap();
+            for (i, look) in seen.iter().enumerate() {
+                let Some(look) = look else { continue };
+                let at = match d.carried[i].map(|c| c.kind) {
+                    Some(CarriedKind::Umbrella) => look.overhead,
+                    Some(CarriedKind::Suitcase) => look.beside,
+                    None => {
+                        empty += 1;
+                        empty_seen += usize::from(look.overhead.or(look.beside).is_some());
+                        continue;
+                    }
+                };
+                holders += 1;
+                holders_seen += usize::from(at.is_some());
+            }
+        }
+        // Umbrellas always show over a visible head; a suitcase may stand behind its owner.
+        // A neighbour's umbrella or suitcase can reach over or beside the empty-handed.
+        assert!(holders_seen * 10 >= holders * 6, "{holders_seen} of {holders} carried things seen");
+        eprintln!("carried seen {holders_seen}/{holders}, empty-handed seen carrying {empty_seen}/{empty}");
+        assert!(empty_seen * 8 <= empty, "{empty_seen} of {empty} empty-handed people seen carrying");
+    }
+
+    #[test]
     fn without_a_reference_nothing_is_said() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let sim = simulate_detailed(&mut rng, &SimParams::grounding(), "a").unwrap();
-        let d = dress(&mut rng, &sim, Split::Shifted, false);
+        let d = dress(&mut rng, &sim, Split::Shifted, Reference::None);
         assert_eq!(d.colours.len(), sim.scene.people.len());
         assert!(d.instruction.is_none() && d.colour.is_none());
     }
