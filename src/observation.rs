@@ -5,7 +5,7 @@
 use std::path::Path;
 
 pub use groupjoin_geometry::Landmark;
-use groupjoin_geometry::appearance::Look;
+use groupjoin_geometry::appearance::{Look, PersonView};
 use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::{
     BBox, Camera, DepthImage, GeometryError, Obstacle, Person, PersonId, PlacementParams, Pose2, place_person,
@@ -139,7 +139,8 @@ impl Observation {
     /// cases at the depth of their position. `None` without a colour image, for a person
     /// out of view, or where too little of them is seen (someone nearer hides them).
     pub fn colours(&self, people: &[Person]) -> Vec<Option<[f32; 3]>> {
-        self.looks(people).into_iter().map(|l| l.map(|l| l.clothing)).collect()
+        let params = groupjoin_geometry::appearance::ColourParams::default();
+        self.read_people(people, |view, bbox| groupjoin_geometry::appearance::person_clothing(view, bbox, &params))
     }
 
     /// What the RGB-D frame shows of each of `people`: the clothing colour as
@@ -147,9 +148,20 @@ impl Observation {
     /// ([`groupjoin_geometry::appearance::person_look`]). `None` where the clothing is
     /// not read.
     pub fn looks(&self, people: &[Person]) -> Vec<Option<Look>> {
-        use groupjoin_geometry::appearance::{CarriedParams, ColourParams, PersonView, person_look};
+        use groupjoin_geometry::appearance::{CarriedParams, ColourParams, person_look};
+        let (colour, carried) = (ColourParams::default(), CarriedParams::default());
+        self.read_people(people, |view, bbox| person_look(view, bbox, &colour, &carried))
+    }
+
+    /// `read` of each of `people` in the frame's colour image, with a boxed person's own
+    /// box (a tracked one's is where their body projects); all `None` without an image.
+    fn read_people<T>(
+        &self,
+        people: &[Person],
+        read: impl Fn(&PersonView<'_>, Option<BBox>) -> Option<T>,
+    ) -> Vec<Option<T>> {
         let Some(Rgbd { camera, depth, rgb: Some(rgb), .. }) = self.rgbd.as_ref() else {
-            return vec![None; people.len()];
+            return people.iter().map(|_| None).collect();
         };
         let boxes: std::collections::HashMap<PersonId, &BBox> = self
             .people
@@ -159,12 +171,11 @@ impl Observation {
                 Detection::Tracked(_) => None,
             })
             .collect();
-        let (colour, carried) = (ColourParams::default(), CarriedParams::default());
         people
             .iter()
             .map(|p| {
                 let view = PersonView { rgb, depth, camera, robot: &self.robot, position: p.position };
-                person_look(&view, boxes.get(&p.id).map(|b| **b), &colour, &carried)
+                read(&view, boxes.get(&p.id).map(|b| **b))
             })
             .collect()
     }

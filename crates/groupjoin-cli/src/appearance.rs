@@ -302,6 +302,7 @@ pub(crate) fn eval_appearance(args: &EvalAppearanceArgs) -> anyhow::Result<ExitC
             passes.push(("by a thing in a colour nobody's thing has (none fits)", Reference::Carried, true));
         }
     }
+    let marked = encode_all(&encoder, &[MARKED_GROUP_INSTRUCTION.to_owned()])?.remove(0);
     for (what, reference, absent) in passes {
         let scenes = match (reference, absent) {
             (_, false) => seen_scenes(split, args.seed, args.count, |_| reference)?,
@@ -309,8 +310,7 @@ pub(crate) fn eval_appearance(args: &EvalAppearanceArgs) -> anyhow::Result<ExitC
             (_, true) => absent_colour_scenes(split, args.seed, args.count)?,
         };
         let encoded = texts(&encoder, &scenes)?;
-        let marked = encode_all(&encoder, &[MARKED_GROUP_INSTRUCTION.to_owned()])?.remove(0);
-        let mut tallies = Tallies::new(weights.len(), marked);
+        let mut tallies = Tallies::new(weights.len(), marked.clone());
         let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, "scenes ranked");
         for (s, t) in scenes.iter().zip(&encoded) {
             tallies.add(s, t, (&ranker, &appearance, &labels), &weights)?;

@@ -204,18 +204,33 @@ pub fn person_look(
     colour: &ColourParams,
     carried: &CarriedParams,
 ) -> Option<Look> {
-    let axis = Point3::new(view.position.x, view.position.y, 1.0);
-    let (bbox, axis_depth) = match bbox {
-        Some(b) => (b, view.camera.project_world_point(view.robot, &axis)?.depth),
-        None => body_box(view.camera, view.robot, view.position)?,
-    };
+    let (bbox, axis_depth) = located(view, bbox)?;
     let clothing = person_colour(view.rgb, view.depth, &bbox, Some(axis_depth), colour)?;
     let px_per_m = view.camera.intrinsics().fx / axis_depth.max(0.3);
     Some(Look {
         clothing,
         overhead: overhead(view, &bbox, px_per_m, carried),
-        beside: beside(view, &bbox, axis_depth, carried),
+        beside: beside(view, &bbox, (axis_depth, px_per_m), carried),
     })
+}
+
+/// The clothing colour alone of the person in `view`, as [`person_look`] reads it,
+/// without looking for carried things.
+pub fn person_clothing(view: &PersonView<'_>, bbox: Option<BBox>, colour: &ColourParams) -> Option<[f32; 3]> {
+    let (bbox, axis_depth) = located(view, bbox)?;
+    person_colour(view.rgb, view.depth, &bbox, Some(axis_depth), colour)
+}
+
+/// The person's box (`bbox`, or the one their body projects to) and the optical depth
+/// of their axis at 1 m; `None` when either is not in view.
+fn located(view: &PersonView<'_>, bbox: Option<BBox>) -> Option<(BBox, Real)> {
+    match bbox {
+        Some(b) => {
+            let axis = Point3::new(view.position.x, view.position.y, 1.0);
+            Some((b, view.camera.project_world_point(view.robot, &axis)?.depth))
+        }
+        None => body_box(view.camera, view.robot, view.position),
+    }
 }
 
 /// The image rows `[v0, v1)` between heights `low` and `high` above the ground at
@@ -282,8 +297,12 @@ fn overhead(view: &PersonView<'_>, body: &BBox, px_per_m: Real, p: &CarriedParam
 /// neighbour's body would show too). Where the band shows the person's own body, only
 /// what stands in front of them counts: a neighbour behind peeks out below a body whose
 /// silhouette the camera's pitch narrows.
-fn beside(view: &PersonView<'_>, body: &BBox, axis_depth: Real, p: &CarriedParams) -> Option<Carried> {
-    let px_per_m = view.camera.intrinsics().fx / axis_depth.max(0.3);
+fn beside(
+    view: &PersonView<'_>,
+    body: &BBox,
+    (axis_depth, px_per_m): (Real, Real),
+    p: &CarriedParams,
+) -> Option<Carried> {
     let (low0, low1) = rows(view, p.beside_rows)?;
     let (band0, band1) = rows(view, p.body_band)?;
     let (near, far) = p.beside_reach;

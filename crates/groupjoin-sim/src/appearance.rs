@@ -10,7 +10,7 @@
 //! language does ([`Split`]).
 
 use groupjoin_geometry::appearance::{
-    BODY_HEIGHT, BODY_RADIUS, CarriedParams, ColourParams, Look, PersonView, body_box, person_look,
+    BODY_HEIGHT, BODY_RADIUS, CarriedParams, ColourParams, Look, PersonView, person_look,
 };
 use groupjoin_geometry::math::Point2;
 use groupjoin_geometry::render::{Cylinder, RenderScene, Wall, render_rgbd};
@@ -311,17 +311,36 @@ fn jitter<R: Rng + ?Sized>(rng: &mut R, rgb: [u8; 3]) -> [u8; 3] {
 
 /// An instruction naming `sim`'s target by `colour`, in `split`'s language.
 pub fn instruction<R: Rng + ?Sized>(rng: &mut R, split: Split, sim: &Simulated, colour: Colour) -> String {
-    let (templates, name): (&[&str], &str) = match split {
-        Split::InDistribution => (&TEMPLATES, *pick(rng, colour.names)),
-        Split::Shifted => (&SHIFTED_TEMPLATES, *pick(rng, colour.shifted_names)),
+    let templates: &[&str] = match split {
+        Split::InDistribution => &TEMPLATES,
+        Split::Shifted => &SHIFTED_TEMPLATES,
     };
-    let size = sim.groups[0].members.len();
-    let count = NUMBER_WORDS.get(size).copied().unwrap_or("many").to_owned();
+    let name = colour_word(rng, split, colour);
     let noun = *pick(rng, nouns(sim.groups[0].topology));
-    let mut text = pick(rng, templates).replace("{c}", name).replace("{n}", &count).replace("{g}", noun);
+    let mut text = pick(rng, templates).replace("{c}", name).replace("{n}", count_word(sim)).replace("{g}", noun);
     if sim.groups[0].topology == Topology::Queue && rng.random_bool(0.3) {
         text = text.replace("Join", "Get in line with");
     }
+    with_split_typos(rng, split, text)
+}
+
+/// One of `colour`'s names in `split`'s language.
+fn colour_word<R: Rng + ?Sized>(rng: &mut R, split: Split, colour: Colour) -> &'static str {
+    let names = match split {
+        Split::InDistribution => colour.names,
+        Split::Shifted => colour.shifted_names,
+    };
+    let name: &&'static str = pick(rng, names);
+    name
+}
+
+/// The target's size as a word ("three"; "many" past the table).
+fn count_word(sim: &Simulated) -> &'static str {
+    NUMBER_WORDS.get(sim.groups[0].members.len()).copied().unwrap_or("many")
+}
+
+/// `text` with typing slips in a tenth of instructions (a fifth on the shifted split).
+fn with_split_typos<R: Rng + ?Sized>(rng: &mut R, split: Split, text: String) -> String {
     let typos = if split == Split::Shifted { 0.2 } else { 0.1 };
     if rng.random_bool(typos) { with_typos(rng, &text, 0.3) } else { text }
 }
@@ -397,21 +416,16 @@ pub fn carried_instruction<R: Rng + ?Sized>(
         Split::InDistribution => &CARRIED_TEMPLATES,
         Split::Shifted => &SHIFTED_CARRIED_TEMPLATES,
     };
-    let name = colour.map(|c| match split {
-        Split::InDistribution => *pick(rng, c.names),
-        Split::Shifted => *pick(rng, c.shifted_names),
-    });
+    let name = colour.map(|c| colour_word(rng, split, c));
     let thing = *pick(rng, kind.names(split));
-    let count = NUMBER_WORDS.get(sim.groups[0].members.len()).copied().unwrap_or("many");
     let noun = *pick(rng, nouns(sim.groups[0].topology));
     let template = pick(rng, templates);
     let text = match name {
         Some(c) => template.replace("{c}", c),
         None => template.replace("{c} ", ""),
     };
-    let text = text.replace("{o}", thing).replace("{n}", count).replace("{g}", noun);
-    let typos = if split == Split::Shifted { 0.2 } else { 0.1 };
-    if rng.random_bool(typos) { with_typos(rng, &text, 0.3) } else { text }
+    let text = text.replace("{o}", thing).replace("{n}", count_word(sim)).replace("{g}", noun);
+    with_split_typos(rng, split, text)
 }
 
 /// The surround camera rig [`observe`] renders with: `cameras` views evenly around the
@@ -574,9 +588,7 @@ pub fn observe(
         let frame = render_rgbd(&world, &camera, &robot, 0.001)?;
         for (i, p) in scene.people.iter().enumerate() {
             let Some(at) = p.position().filter(|_| seen[i].is_none()) else { continue };
-            if body_box(&camera, &robot, at).is_none() {
-                continue;
-            }
+            // `None` (not wholly in this view, or hidden) leaves the person to the next view.
             let view =
                 PersonView { rgb: &frame.rgb, depth: &frame.depth, camera: &camera, robot: &robot, position: at };
             seen[i] = person_look(&view, None, &colour, &carried);
