@@ -18,7 +18,7 @@ use groupjoin_sim::{SimParams, scene_at};
 /// any others that also score 100 %.
 const MODE_POSE_100: f64 = 100.0;
 const SAMPLE_POSE_100: f64 = 100.0;
-const MODE_MEDIAN_100: f64 = 0.3879;
+const MODE_MEDIAN_100: f64 = 0.3230;
 
 fn dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name)

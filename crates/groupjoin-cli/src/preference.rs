@@ -60,6 +60,10 @@ pub(crate) struct TrainPreferenceArgs {
     /// Smooth the combined distribution with a Gaussian of this many metres.
     #[arg(long, default_value_t = 0.0)]
     smooth: f32,
+    /// Poses only from cells whose decoder energy is this far below the cut-off, where
+    /// any is (0: the cut-off itself).
+    #[arg(long, default_value_t = 0.0)]
+    margin: f32,
     /// Seed of the initialisation and shuffles.
     #[arg(long, default_value_t = 7)]
     seed: u64,
@@ -107,6 +111,7 @@ pub(crate) fn train_preference(args: &TrainPreferenceArgs) -> anyhow::Result<Exi
         decoder_weight: args.decoder_weight,
         facings: !args.no_facings,
         smooth: args.smooth,
+        margin: args.margin,
         ..PreferenceConfig::default()
     };
     let folds: Vec<Fold> = Dataset::load_dir(&args.data)?

@@ -138,7 +138,7 @@ impl EnergyMap {
     /// The same map with its returned poses restricted to the cells where `allowed` (one
     /// flag per cell) is true, or `None` when that leaves no candidate cell. It
     /// serialises as `allowed`.
-    fn restricted(&self, allowed: Vec<bool>) -> Option<Self> {
+    pub(crate) fn restricted(&self, allowed: Vec<bool>) -> Option<Self> {
         debug_assert_eq!(allowed.len(), self.energy.len(), "one flag per cell");
         let map = Self { allowed: Some(allowed), ..self.clone() };
         (0..map.energy.len()).any(|i| map.is_candidate(i)).then_some(map)

@@ -32,6 +32,13 @@
 //! the crate README). A model reads the first `Config::channels` of them (10 or 13 for
 //! weights trained before).
 //!
+//! With `Config::tail_window` a queue in line order is read from its last few members
+//! only; those ahead of them count as other people. Joining a queue is decided at its
+//! tail (the rules read the tail and the one ahead), and where a line doubles back the
+//! lane beside the spot behind the tail is the same queue's: read as members it made
+//! that spot look like the middle of a line, which training's lines never show, while
+//! people standing beside a line they are not in are in training.
+//!
 //! Metric distances are given directly because the rules that make a spot joinable are
 //! metric (0.5 to 1.2 m), while the map itself is in units of the global scale.
 
@@ -153,6 +160,12 @@ impl Features {
     /// tokens and frame (a queue in line order in its tail's frame with
     /// `Config::tail_frame`).
     pub fn for_model(input: &GoalInput<'_>, cfg: &crate::Config) -> Self {
+        let window = cfg.tail_window;
+        if cfg.tail_frame && input.in_line && window > 0 && input.members.len() > window {
+            let (ahead, tail) = input.members.split_at(input.members.len() - window);
+            let others: Vec<Person> = input.others.iter().chain(ahead).cloned().collect();
+            return Self::for_model(&GoalInput { members: tail, others: &others, ..*input }, cfg);
+        }
         let frame = match (cfg.tail_frame && input.in_line, cfg.tail_origin) {
             (true, true) => crate::frame::of_queue_at_tail(input.members, cfg.half, cfg.size),
             (true, false) => crate::frame::of_queue_tail(input.members, cfg.half, cfg.size),
@@ -410,5 +423,37 @@ mod tests {
         assert!((origin(false) - Point2::new(0.6, -0.48)).norm() < 1e-9, "centroid: {}", origin(false));
         let tail_only: crate::Config = serde_json::from_str("{\"tail_frame\": true}").expect("config");
         assert!(!tail_only.tail_origin && crate::Config::default().tail_origin);
+    }
+    #[test]
+    fn a_tail_window_reads_the_line_ahead_of_it_as_other_people() {
+        // A line that doubles back: its first three stand beside the spot behind the tail.
+        let pi = std::f64::consts::PI;
+        let spots = [
+            (0.0, 1.0, 0.0),
+            (-0.8, 1.0, 0.0),
+            (-1.6, 1.0, 0.0),
+            (-1.6, 0.0, pi / 2.0),
+            (-0.8, 0.0, pi),
+            (0.0, 0.0, pi),
+        ];
+        let members = people_at(&spots);
+        let bystander = people_at(&[(3.0, 3.0, 0.0)]);
+        let text = vec![0.0f32; 4];
+        let cfg = |tail_window: usize| crate::Config { tail_window, ..crate::Config::default() };
+        let line = GoalInput { in_line: true, ..GoalInput::new(&members, &bystander, &[], 0.3, &text) };
+        let windowed = Features::for_model(&line, &cfg(3));
+        let others: Vec<Person> = bystander.iter().chain(&members[..3]).copied().collect();
+        let by_hand = GoalInput { in_line: true, ..GoalInput::new(&members[3..], &others, &[], 0.3, &text) };
+        assert_eq!(windowed, Features::for_model(&by_hand, &cfg(0)));
+        assert_ne!(windowed, Features::for_model(&line, &cfg(0)));
+        // Beside the spot behind the tail, the first three are bystanders now.
+        let beside = Point2::new(0.8, 1.0);
+        assert!(channel(&windowed, 1, beside) > channel(&windowed, 0, beside));
+        // A window as long as the line, or a group not in line order, changes nothing.
+        assert_eq!(Features::for_model(&line, &cfg(6)), Features::for_model(&line, &cfg(0)));
+        let group = GoalInput::new(&members, &bystander, &[], 0.3, &text);
+        assert_eq!(Features::for_model(&group, &cfg(3)), Features::for_model(&group, &cfg(0)));
+        let old: crate::Config = serde_json::from_str("{\"tail_frame\": true}").expect("config");
+        assert_eq!(old.tail_window, 0, "weights written before the field read the whole line");
     }
 }

@@ -87,6 +87,12 @@ pub struct Config {
     /// did). Without `tail_frame` it has no effect.
     #[serde(default)]
     pub tail_origin: bool,
+    /// With `tail_frame`, how many members of a queue in line order, counted from its
+    /// tail, the decoder reads as the group; the members ahead of them are read as other
+    /// people ([`crate::features::Features::for_model`]). `0` (the default, and what a
+    /// `config.json` without it means) reads the whole line.
+    #[serde(default)]
+    pub tail_window: usize,
 }
 
 fn default_size() -> usize {
@@ -139,6 +145,7 @@ impl Default for Config {
             channels: CHANNELS,
             tail_frame: true,
             tail_origin: true,
+            tail_window: 0,
         }
     }
 }

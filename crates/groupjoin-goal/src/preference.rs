@@ -16,7 +16,8 @@
 //!
 //! The validity constraint is kept outside the term: modes and samples come only from
 //! cells whose raw decoder energy is below the cut-off ([`crate::energy::ENERGY_CUTOFF`]),
-//! and a caller that knows the rules restricts them to the cells the rules accept
+//! by [`PreferenceConfig::margin`] (the term alone spreads its mass to the edge of the
+//! region the decoder calls valid, where the decoder is least sure), and a caller that knows the rules restricts them to the cells the rules accept
 //! ([`EnergyMap::restricted_to_rules`]), so the learnt term chooses among valid spots. The
 //! recordings are conversations only, so the term is applied to conversations
 //! ([`Preference::applies`]).
@@ -65,6 +66,13 @@ pub struct PreferenceConfig {
     /// cell-level argmin picks; the smoothed mode is the centre of the likeliest region.
     #[serde(default)]
     pub smooth: f32,
+    /// How far below the decoder's cut-off ([`crate::energy::ENERGY_CUTOFF`]) a cell's own
+    /// decoder energy must be for the combined map to return a pose from it (0: the
+    /// cut-off itself), where any cell is. The term decides among the cells the decoder
+    /// calls valid, and with `decoder_weight` 0 it spreads its mass up to the edge of
+    /// that region, where the decoder is least sure; the margin keeps it inside.
+    #[serde(default)]
+    pub margin: f32,
 }
 
 fn yes() -> bool {
@@ -77,7 +85,7 @@ fn one() -> f32 {
 
 impl Default for PreferenceConfig {
     fn default() -> Self {
-        Self { features: FEATURES, hidden: 16, decoder_weight: 1.0, facings: true, smooth: 0.0 }
+        Self { features: FEATURES, hidden: 16, decoder_weight: 1.0, facings: true, smooth: 0.0, margin: 0.0 }
     }
 }
 
@@ -418,7 +426,14 @@ impl Preference {
         let combined: Vec<f32> = map.raw_energies().iter().zip(&s).map(|(e, s)| w * e + t * s).collect();
         let sigma = f64::from(self.net.config().smooth) / map.frame().cell_metres();
         let combined = if sigma > 0.0 { smoothed(map, &combined, sigma) } else { combined };
-        Ok(map.with_energy(combined))
+        let out = map.with_energy(combined);
+        let margin = self.net.config().margin;
+        if margin <= 0.0 {
+            return Ok(out);
+        }
+        let cut = crate::energy::ENERGY_CUTOFF - margin;
+        let inside = (0..map.frame().len()).map(|i| map.is_free(i) && map.raw_energies()[i] <= cut).collect();
+        Ok(out.restricted(inside).unwrap_or(out))
     }
 }
 
@@ -511,5 +526,27 @@ mod tests {
             let g = grads.get(&var).expect("a gradient for every variable");
             assert!(g.abs().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap() > 0.0);
         }
+    }
+    #[test]
+    fn a_margin_keeps_poses_off_the_edge_of_the_decoders_valid_region() {
+        let members = circle_without_one();
+        let frame = crate::frame::of_group(&members, 3.0, 24);
+        let n = frame.len();
+        // The decoder calls every cell valid, the left half only just (energy -0.1).
+        let energy: Vec<f32> = (0..n).map(|i| if i % 24 < 12 { -0.1 } else { -0.9 }).collect();
+        let map = EnergyMap::new(frame, energy, vec![1.0; n], vec![0.0; n], vec![true; n], 0.05);
+        let with = |margin: f32| {
+            let cfg = PreferenceConfig { margin, decoder_weight: 0.0, ..PreferenceConfig::default() };
+            let varmap = VarMap::new();
+            let net = PreferenceNet::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+            groupjoin_nn::train::reseed(&varmap, 3, RESEED).unwrap();
+            Preference::from_net(net).apply(&members, &[], &map).unwrap()
+        };
+        let (none, kept) = (with(0.0), with(0.5));
+        assert_eq!((0..n).filter(|&i| none.is_candidate(i)).count(), n);
+        assert!((0..n).all(|i| kept.is_candidate(i) == (i % 24 >= 12)));
+        // Past every cell's depth the margin gives way rather than leave no pose.
+        let all = with(2.0);
+        assert_eq!((0..n).filter(|&i| all.is_candidate(i)).count(), n);
     }
 }
