@@ -239,10 +239,19 @@ impl PreferenceNet {
     /// Builds the network's variables under `vb`.
     ///
     /// # Errors
-    /// candle's, for a `features` other than [`FEATURES`] among them.
+    /// candle's; [`crate::GoalError::Preference`] for a `features` other than
+    /// [`FEATURES`], or a `smooth` or `margin` that is not a finite number >= 0.
     pub fn new(config: &PreferenceConfig, vb: VarBuilder) -> Result<Self> {
         if config.features != FEATURES {
             return Err(crate::GoalError::Preference { field: "features", reason: format!("must be {FEATURES}") });
+        }
+        for (field, v) in [("smooth", config.smooth), ("margin", config.margin)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(crate::GoalError::Preference {
+                    field,
+                    reason: format!("must be a finite number >= 0, got {v}"),
+                });
+            }
         }
         let h = config.hidden;
         Ok(Self {
@@ -548,5 +557,9 @@ mod tests {
         // Past every cell's depth the margin gives way rather than leave no pose.
         let all = with(2.0);
         assert_eq!((0..n).filter(|&i| all.is_candidate(i)).count(), n);
+        let bad = PreferenceConfig { margin: -0.1, ..PreferenceConfig::default() };
+        let varmap = VarMap::new();
+        let err = PreferenceNet::new(&bad, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).err();
+        assert!(err.is_some_and(|e| e.to_string().contains("margin")));
     }
 }
