@@ -424,6 +424,7 @@ mod tests {
         let tail_only: crate::Config = serde_json::from_str("{\"tail_frame\": true}").expect("config");
         assert!(!tail_only.tail_origin && crate::Config::default().tail_origin);
     }
+
     #[test]
     fn a_tail_window_reads_the_line_ahead_of_it_as_other_people() {
         // A line that doubles back: its first three stand beside the spot behind the tail.

@@ -17,7 +17,8 @@
 //! The validity constraint is kept outside the term: modes and samples come only from
 //! cells whose raw decoder energy is below the cut-off ([`crate::energy::ENERGY_CUTOFF`]),
 //! by [`PreferenceConfig::margin`] (the term alone spreads its mass to the edge of the
-//! region the decoder calls valid, where the decoder is least sure), and a caller that knows the rules restricts them to the cells the rules accept
+//! region the decoder calls valid, where the decoder is least sure), and a caller that
+//! knows the rules restricts them to the cells the rules accept
 //! ([`EnergyMap::restricted_to_rules`]), so the learnt term chooses among valid spots. The
 //! recordings are conversations only, so the term is applied to conversations
 //! ([`Preference::applies`]).
@@ -536,6 +537,7 @@ mod tests {
             assert!(g.abs().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap() > 0.0);
         }
     }
+
     #[test]
     fn a_margin_keeps_poses_off_the_edge_of_the_decoders_valid_region() {
         let members = circle_without_one();
