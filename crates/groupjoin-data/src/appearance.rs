@@ -122,7 +122,7 @@ fn seen_scenes_with(
             words.set_stream(i as u64);
             let unworn = unworn[words.random_range(0..unworn.len())];
             dressed.instruction = Some(if carried {
-                let kind = CarriedKind::ALL[words.random_range(0..CarriedKind::ALL.len())];
+                let kind = CarriedKind::random(&mut words);
                 carried_instruction(&mut words, split, &sim, kind, Some(unworn))
             } else {
                 instruction(&mut words, split, &sim, unworn)
@@ -204,12 +204,12 @@ pub fn rank(
     let ids: Vec<u32> = prepared.people.iter().map(|p| p.id).collect();
     let named = named_colour(ColourLexicon::shared(), instruction);
     let cue = appearance.read(&text.embedding, named, &colours)?;
+    let fused_text = if cue.marks_group() { marked } else { text };
     let fused = weights
         .iter()
         .map(|w| {
             let prior = cue.prior(&ids, &prepared.candidates, *w);
-            let text = if cue.marks_group() { marked } else { text };
-            prepared.rank_instruction_with_prior(ranker, instruction, text, Some(&prior))
+            prepared.rank_instruction_with_prior(ranker, instruction, fused_text, Some(&prior))
         })
         .collect::<groupjoin_ranker::Result<Vec<_>>>()?;
     let seen = (colours.iter().flatten().count(), colours.len());

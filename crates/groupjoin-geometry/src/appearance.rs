@@ -94,15 +94,12 @@ pub fn person_colour(
             *ds.get(ds.len() / 5)? + 0.25
         }
     };
-    let (mut sum, mut n) = ([0.0f64; 3], 0usize);
-    for &(u, v, d) in &window {
-        if d >= centre - params.nearer && d <= centre + params.farther {
-            let px = rgb[v as usize * w as usize + u as usize];
-            sum.iter_mut().zip(px).for_each(|(s, c)| *s += f64::from(c));
-            n += 1;
-        }
-    }
-    (n >= params.min_pixels.max(1)).then(|| sum.map(|s| (s / n as f64 / 255.0) as f32))
+    let own: Vec<[u8; 3]> = window
+        .iter()
+        .filter(|&&(_, _, d)| d >= centre - params.nearer && d <= centre + params.farther)
+        .map(|&(u, v, _)| rgb[v as usize * w as usize + u as usize])
+        .collect();
+    (own.len() >= params.min_pixels.max(1)).then(|| mean_colour(&own))
 }
 
 /// What a person is seen to carry in one place ([`Look::overhead`], [`Look::beside`]).

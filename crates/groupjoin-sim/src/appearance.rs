@@ -154,6 +154,11 @@ impl CarriedKind {
     /// Every kind.
     pub const ALL: [Self; 2] = [Self::Umbrella, Self::Suitcase];
 
+    /// A kind drawn uniformly from [`Self::ALL`].
+    pub fn random<R: Rng + ?Sized>(rng: &mut R) -> Self {
+        *pick(rng, &Self::ALL)
+    }
+
     /// Names in the training language, then the shifted split's held-out names.
     pub fn names(self, split: Split) -> &'static [&'static str] {
         match (self, split) {
@@ -229,7 +234,7 @@ pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, refere
         .iter()
         .map(|p| {
             rng.random_bool(0.12).then(|| {
-                let (kind, palette) = (rng_kind(rng), rng.random_range(0..PALETTE.len()));
+                let (kind, palette) = (CarriedKind::random(rng), rng.random_range(0..PALETTE.len()));
                 carrying(rng, kind, palette, p.yaw)
             })
         })
@@ -240,10 +245,6 @@ pub fn dress<R: Rng + ?Sized>(rng: &mut R, sim: &Simulated, split: Split, refere
         mark_by_carried(rng, sim, split, &mut dressed, &outsiders);
     }
     dressed
-}
-
-fn rng_kind<R: Rng + ?Sized>(rng: &mut R) -> CarriedKind {
-    CarriedKind::ALL[rng.random_range(0..CarriedKind::ALL.len())]
 }
 
 /// A thing of `kind` in `palette`'s colour, for a person facing `yaw`: a suitcase at
@@ -275,7 +276,7 @@ fn mark_by_carried<R: Rng + ?Sized>(
     let people = &sim.scene.people;
     let members: Vec<usize> = (0..people.len()).filter(|&i| sim.groups[0].members.contains(&people[i].id)).collect();
     let Some(&holder) = members.get(rng.random_range(0..members.len().max(1))) else { return };
-    let (kind, colour) = (rng_kind(rng), rng.random_range(0..PALETTE.len()));
+    let (kind, colour) = (CarriedKind::random(rng), rng.random_range(0..PALETTE.len()));
     // Nobody else holds the same thing in the same colour; the other members hold nothing
     // of the kind, so that one holder marks the group.
     for (i, c) in dressed.carried.iter_mut().enumerate() {
