@@ -22,6 +22,18 @@ pub(crate) struct GeneratorArgs {
     /// snaking), queues only for grounding.
     #[arg(long)]
     pub(crate) shifted_queues: bool,
+    /// With `--broad` or `--shifted`: the chance that a conversation around a table
+    /// stands at a long one, seated nearest its middle
+    /// (`groupjoin_sim::Variation::long_tables`; 0, the default, gives the scenes as
+    /// they were).
+    #[arg(long, default_value_t = 0.0, value_parser = chance)]
+    pub(crate) long_tables: f64,
+}
+
+/// A probability in [0, 1].
+fn chance(s: &str) -> Result<f64, String> {
+    let p: f64 = s.parse().map_err(|e| format!("{s:?} is not a number: {e}"))?;
+    if (0.0..=1.0).contains(&p) { Ok(p) } else { Err(format!("{p} is not a chance in [0, 1]")) }
 }
 
 impl GeneratorArgs {
@@ -39,7 +51,7 @@ impl GeneratorArgs {
     /// Settings for grounding scenes.
     pub(crate) fn grounding(&self) -> SimParams {
         match self.split() {
-            Some(split) => SimParams::broad_grounding(split),
+            Some(split) => self.with_tables(SimParams::broad_grounding(split)),
             None if self.shifted_queues => SimParams {
                 topologies: vec![Topology::Queue],
                 queue_family: QueueFamily::Shifted,
@@ -52,10 +64,18 @@ impl GeneratorArgs {
     /// Settings for goal-prediction scenes (the robot a few metres from its target).
     pub(crate) fn goal(&self) -> SimParams {
         match self.split() {
-            Some(split) => SimParams::broad(split),
+            Some(split) => self.with_tables(SimParams::broad(split)),
             None if self.shifted_queues => SimParams { queue_family: QueueFamily::Shifted, ..SimParams::default() },
             None => SimParams::default(),
         }
+    }
+
+    /// `params` with `--long-tables` in its breadth.
+    fn with_tables(&self, mut params: SimParams) -> SimParams {
+        if let Some(b) = params.breadth.as_mut() {
+            b.variation.long_tables = self.long_tables;
+        }
+        params
     }
 
     /// A name for reports.

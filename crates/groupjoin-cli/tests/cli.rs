@@ -167,3 +167,29 @@ fn recorded_grounding_ranks_the_chosen_datasets_and_names_unknown_ones() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--datasets \"Nope\"") && err.contains("CocktailParty"), "{err}");
 }
+
+#[test]
+fn simulate_seats_tables_long_only_when_asked_and_refuses_a_chance_above_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out =
+        bin().args(["simulate", "--broad", "--long-tables", "1.5", "--count", "1", "--out"]).arg(dir.path()).output();
+    let out = out.unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--long-tables") && stderr.contains("1.5"), "{stderr}");
+    let write = |name: &str, chance: Option<&str>| {
+        let path = dir.path().join(name);
+        let mut cmd = bin();
+        cmd.args(["simulate", "--broad", "--count", "40", "--seed", "3", "--out"]).arg(&path);
+        if let Some(chance) = chance {
+            cmd.args(["--long-tables", chance]);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (0..40).map(|i| std::fs::read(path.join(format!("sim_{i:05}.json"))).unwrap()).collect::<Vec<_>>()
+    };
+    let (plain, zero, long) = (write("plain", None), write("zero", Some("0")), write("long", Some("1")));
+    assert_eq!(plain, zero, "a chance of 0 gives the scenes as they were");
+    let changed = plain.iter().zip(&long).filter(|(a, b)| a != b).count();
+    assert!((1..40).contains(&changed), "only scenes with a table change: {changed} of 40");
+}

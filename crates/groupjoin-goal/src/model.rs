@@ -18,6 +18,10 @@
 //! the decoder (a U-Net). The paper's global vector alone cannot place a 0.7 m wide valid
 //! band to within a cell.
 //!
+//! The convolutions run through [`groupjoin_nn::conv`], one matrix product per layer
+//! with candle's weights and results, because candle's own CPU kernels are slow at these
+//! small shapes.
+//!
 //! Shapes: `raster (B, CHANNELS, S, S)`, `people (B, P, 4)`, `membership (B, P)` u32,
 //! `mask (B, P)`, `text (B, text_dim)`, `log_scale (B, 1)` -> `(B, 3, S, S)`, with `S` a
 //! multiple of 8. Only differentiable ops are used (no fused layer norm, no
@@ -25,11 +29,12 @@
 
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{
-    Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Embedding, Linear, Module, VarBuilder,
-    conv_transpose2d, conv2d, embedding, linear,
+    Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Embedding, Linear, Module, VarBuilder, embedding,
+    linear,
 };
 use serde::{Deserialize, Serialize};
 
+use groupjoin_nn::conv::{conv_transpose2d, conv2d};
 use groupjoin_nn::layers::{film, masked_mean};
 
 use crate::features::{CHANNELS, MEMBERSHIP_CODES, PERSON_FEATURES};
@@ -53,9 +58,8 @@ pub struct Config {
     /// Width of the instruction embedding (default: `384`, all-MiniLM-L6-v2).
     #[serde(default = "default_text_dim")]
     pub text_dim: usize,
-    /// Channels of the first raster level; doubled twice going down (default: `10`,
-    /// which keeps a 20-person prediction under 8 ms on two cores; the first weights
-    /// had `16`).
+    /// Channels of the first raster level; doubled twice going down (default: `10`; the
+    /// first weights had `16`).
     #[serde(default = "default_base")]
     pub base: usize,
     /// Sampling temperature on the energy (default: `0.05`).
@@ -170,12 +174,12 @@ pub struct Batch {
 }
 
 fn conv(cin: usize, cout: usize, stride: usize, vb: VarBuilder) -> Result<Conv2d> {
-    conv2d(cin, cout, 3, Conv2dConfig { padding: 1, stride, ..Default::default() }, vb)
+    candle_nn::conv2d(cin, cout, 3, Conv2dConfig { padding: 1, stride, ..Default::default() }, vb)
 }
 
 fn up(cin: usize, cout: usize, vb: VarBuilder) -> Result<ConvTranspose2d> {
     // Kernel 4, stride 2, padding 1 doubles the side exactly.
-    conv_transpose2d(cin, cout, 4, ConvTranspose2dConfig { padding: 1, stride: 2, ..Default::default() }, vb)
+    candle_nn::conv_transpose2d(cin, cout, 4, ConvTranspose2dConfig { padding: 1, stride: 2, ..Default::default() }, vb)
 }
 
 /// The goal decoder.
@@ -236,7 +240,7 @@ impl Model {
             d2: conv(2 * c2, c2, 1, vb.pp("dec2"))?,
             u1: up(c2, c1, vb.pp("up1"))?,
             d1: conv(2 * c1, c1, 1, vb.pp("dec1"))?,
-            out: conv2d(c1, 3, 1, Conv2dConfig::default(), vb.pp("out"))?,
+            out: candle_nn::conv2d(c1, 3, 1, Conv2dConfig::default(), vb.pp("out"))?,
             cfg: cfg.clone(),
         })
     }
@@ -268,21 +272,21 @@ impl Model {
         } else {
             x.raster.clone()
         };
-        let e1 = self.e1.forward(&raster)?.relu()?;
-        let e2 = self.e2.forward(&e1)?.relu()?;
-        let e3 = self.e3.forward(&e2)?.relu()?;
-        let e4 = self.e4.forward(&e3)?.relu()?;
+        let e1 = conv2d(&self.e1, &raster)?.relu()?;
+        let e2 = conv2d(&self.e2, &e1)?.relu()?;
+        let e3 = conv2d(&self.e3, &e2)?.relu()?;
+        let e4 = conv2d(&self.e4, &e3)?.relu()?;
         // Bottleneck with FiLM from the condition.
-        let z = self.b.forward(&Tensor::cat(&[&e4, &global], 1)?)?;
+        let z = conv2d(&self.b, &Tensor::cat(&[&e4, &global], 1)?)?;
         let film_b = self.film_bottleneck.forward(&cond)?.unsqueeze(2)?.unsqueeze(3)?; // (B, 2C, 1, 1)
         let z = film(&z, &film_b, 1, bottleneck)?.relu()?;
         // Transposed-convolution Pose Decoder with skips.
-        let y = self.u3.forward(&z)?.relu()?;
-        let y = self.d3.forward(&Tensor::cat(&[&y, &e3], 1)?)?.relu()?;
-        let y = self.u2.forward(&y)?.relu()?;
-        let y = self.d2.forward(&Tensor::cat(&[&y, &e2], 1)?)?.relu()?;
-        let y = self.u1.forward(&y)?.relu()?;
-        let y = self.d1.forward(&Tensor::cat(&[&y, &e1], 1)?)?.relu()?;
+        let y = conv_transpose2d(&self.u3, &z)?.relu()?;
+        let y = conv2d(&self.d3, &Tensor::cat(&[&y, &e3], 1)?)?.relu()?;
+        let y = conv_transpose2d(&self.u2, &y)?.relu()?;
+        let y = conv2d(&self.d2, &Tensor::cat(&[&y, &e2], 1)?)?.relu()?;
+        let y = conv_transpose2d(&self.u1, &y)?.relu()?;
+        let y = conv2d(&self.d1, &Tensor::cat(&[&y, &e1], 1)?)?.relu()?;
         self.out.forward(&y)
     }
 }

@@ -4,6 +4,9 @@
 //!
 //! - [`layers`]: layer norm written with differentiable ops, FiLM, masked mean pooling
 //!   (candle 0.11's fused layer norm and `softmax_last_dim` have no backward);
+//! - [`conv`]: 3 × 3 and transposed 4 × 4 convolutions as one matrix product each,
+//!   with candle's weights and results (candle 0.11's CPU kernels are slow at these
+//!   small shapes);
 //! - [`dir`]: a model directory (`config.json` + `model.safetensors`), loaded and
 //!   saved with errors that name the file;
 //! - [`train`]: options with documented defaults, seeded initialisation, resume from
@@ -30,6 +33,7 @@
 //! # Ok::<(), candle_core::Error>(())
 //! ```
 
+pub mod conv;
 pub mod dir;
 mod error;
 pub mod layers;
