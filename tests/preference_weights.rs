@@ -19,10 +19,10 @@ use groupjoin_sim::{SimParams, scene_at};
 /// and its median distance to the simulator's joiner slot (m).
 const SIM_CONVERSATIONS: usize = 34;
 const SIM_POSE: f64 = 100.0;
-const SIM_MEDIAN: f64 = 0.1367;
+const SIM_MEDIAN: f64 = 0.1358;
 /// CoffeeBreak's 459 leave-one-out scenes (in the training set of the shipped weights):
 /// the lowest mode's median distance to the real person (m).
-const COFFEEBREAK_MEDIAN: f64 = 0.6612;
+const COFFEEBREAK_MEDIAN: f64 = 0.6331;
 
 fn dir(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name)
