@@ -6,6 +6,7 @@ use groupjoin::social::Topology;
 
 /// The generator flags shared by `simulate`, `eval grounding` and `train`.
 #[derive(clap::Args, Debug, Clone, Default)]
+#[command(group = clap::ArgGroup::new("breadth").args(["broad", "shifted"]).multiple(true))]
 pub(crate) struct GeneratorArgs {
     /// The broad generator: formation families (queues of 2 to 20, 0.4 to 1.6 m apart,
     /// curved and L-shaped; circles, arcs, pairs, tables; rows and arcs with gaps),
@@ -26,7 +27,7 @@ pub(crate) struct GeneratorArgs {
     /// stands at a long one, seated nearest its middle
     /// (`groupjoin_sim::Variation::long_tables`; 0, the default, gives the scenes as
     /// they were).
-    #[arg(long, default_value_t = 0.0, value_parser = chance)]
+    #[arg(long, default_value_t = 0.0, value_parser = chance, requires = "breadth")]
     pub(crate) long_tables: f64,
 }
 

@@ -177,6 +177,11 @@ fn simulate_seats_tables_long_only_when_asked_and_refuses_a_chance_above_one() {
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("--long-tables") && stderr.contains("1.5"), "{stderr}");
+    let out = bin().args(["simulate", "--long-tables", "0.5", "--count", "1", "--out"]).arg(dir.path()).output();
+    let out = out.unwrap();
+    assert!(!out.status.success(), "the first generator has no long tables to draw");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--broad") || stderr.contains("--shifted"), "{stderr}");
     let write = |name: &str, chance: Option<&str>| {
         let path = dir.path().join(name);
         let mut cmd = bin();
