@@ -52,7 +52,7 @@ impl GeneratorArgs {
     /// Settings for grounding scenes.
     pub(crate) fn grounding(&self) -> SimParams {
         match self.split() {
-            Some(split) => self.with_tables(SimParams::broad_grounding(split)),
+            Some(split) => SimParams::broad_grounding(split).with_long_tables(self.long_tables),
             None if self.shifted_queues => SimParams {
                 topologies: vec![Topology::Queue],
                 queue_family: QueueFamily::Shifted,
@@ -65,18 +65,10 @@ impl GeneratorArgs {
     /// Settings for goal-prediction scenes (the robot a few metres from its target).
     pub(crate) fn goal(&self) -> SimParams {
         match self.split() {
-            Some(split) => self.with_tables(SimParams::broad(split)),
+            Some(split) => SimParams::broad(split).with_long_tables(self.long_tables),
             None if self.shifted_queues => SimParams { queue_family: QueueFamily::Shifted, ..SimParams::default() },
             None => SimParams::default(),
         }
-    }
-
-    /// `params` with `--long-tables` in its breadth.
-    fn with_tables(&self, mut params: SimParams) -> SimParams {
-        if let Some(b) = params.breadth.as_mut() {
-            b.variation.long_tables = self.long_tables;
-        }
-        params
     }
 
     /// A name for reports.

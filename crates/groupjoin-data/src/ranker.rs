@@ -136,15 +136,9 @@ pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Ve
 /// # Errors
 /// The simulator's.
 pub fn broad_training_scenes(count: usize, seed: u64, goal_scenes: usize, long_tables: f64) -> Result<Vec<Simulated>> {
-    let with_tables = |mut params: SimParams| {
-        if let Some(b) = params.breadth.as_mut() {
-            b.variation.long_tables = long_tables;
-        }
-        params
-    };
-    let grounding = with_tables(SimParams::broad_grounding(Split::InDistribution));
+    let grounding = SimParams::broad_grounding(Split::InDistribution).with_long_tables(long_tables);
     let mut sims = grounding_scenes_with(&grounding, seed, count, "ground_")?;
-    let params = with_tables(SimParams::broad(Split::InDistribution));
+    let params = SimParams::broad(Split::InDistribution).with_long_tables(long_tables);
     for i in 0..goal_scenes {
         sims.push(detailed_at(1, i, "sim_", &params)?);
     }

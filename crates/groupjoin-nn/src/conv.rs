@@ -53,12 +53,11 @@ fn add_bias(y: Tensor, bias: Option<&Tensor>) -> Result<Tensor> {
 pub fn conv2d(conv: &Conv2d, x: &Tensor) -> Result<Tensor> {
     let cfg = conv.config();
     let (cout, cin, kh, kw) = conv.weight().dims4()?;
-    let (_, _, h, w) = x.dims4()?;
+    let (b, _, h, w) = x.dims4()?;
     let strided_even = cfg.stride == 1 || (cfg.stride == 2 && h % 2 == 0 && w % 2 == 0);
     if (kh, kw) != (3, 3) || cfg.padding != 1 || cfg.dilation != 1 || cfg.groups != 1 || !strided_even {
         return conv.forward(x);
     }
-    let b = x.dim(0)?;
     let cols = patches3x3(x, cfg.stride)?;
     let y = conv.weight().reshape((cout, cin * 9))?.broadcast_matmul(&cols)?;
     add_bias(y, conv.bias())?.reshape((b, cout, h / cfg.stride, w / cfg.stride))
@@ -103,12 +102,12 @@ pub fn conv_transpose2d(up: &ConvTranspose2d, x: &Tensor) -> Result<Tensor> {
 mod tests {
     use super::*;
     use candle_core::{D, DType, Device, Var};
+    use candle_nn::{Conv2dConfig, ConvTranspose2dConfig, VarBuilder, VarMap};
 
     /// Largest absolute difference between two tensors of the same shape.
     fn max_abs_diff(a: &Tensor, b: &Tensor) -> Result<f32> {
         (a - b)?.abs()?.flatten_all()?.max(D::Minus1)?.to_scalar::<f32>()
     }
-    use candle_nn::{Conv2dConfig, ConvTranspose2dConfig, VarBuilder, VarMap};
 
     fn random(shape: &[usize], seed: u64) -> Tensor {
         // A fixed pseudo-random fill, so that the comparison is reproducible.

@@ -252,6 +252,16 @@ impl SimParams {
     pub fn broad_grounding(split: Split) -> Self {
         Self { max_distractors: 4, max_bystanders: 6, breadth: Some(Breadth::new(split)), ..Self::grounding() }
     }
+
+    /// These settings with the chance `long_tables` that a conversation around a table
+    /// stands at a long one ([`Variation::long_tables`]); settings without a breadth
+    /// (the first generator) have no long tables and are returned as they are.
+    pub fn with_long_tables(mut self, long_tables: f64) -> Self {
+        if let Some(b) = self.breadth.as_mut() {
+            b.variation.long_tables = long_tables;
+        }
+        self
+    }
 }
 
 /// One group of a simulated scene.
