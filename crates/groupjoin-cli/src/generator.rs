@@ -29,6 +29,13 @@ pub(crate) struct GeneratorArgs {
     /// they were).
     #[arg(long, default_value_t = 0.0, value_parser = chance, requires = "breadth")]
     pub(crate) long_tables: f64,
+    /// With `--broad` or `--shifted`: the chance that a group's landmark takes its label
+    /// from another topology's pool of the split (a conversation by a ticket window), so
+    /// that a label alone does not say what the people at it do
+    /// (`groupjoin_sim::Variation::mixed_labels`; 0, the default, gives the scenes as
+    /// they were).
+    #[arg(long, default_value_t = 0.0, value_parser = chance, requires = "breadth")]
+    pub(crate) mixed_labels: f64,
 }
 
 /// A probability in [0, 1].
@@ -49,10 +56,15 @@ impl GeneratorArgs {
         }
     }
 
+    /// `params` with the flags' variation knobs.
+    fn knobs(&self, params: SimParams) -> SimParams {
+        params.with_long_tables(self.long_tables).with_mixed_labels(self.mixed_labels)
+    }
+
     /// Settings for grounding scenes.
     pub(crate) fn grounding(&self) -> SimParams {
         match self.split() {
-            Some(split) => SimParams::broad_grounding(split).with_long_tables(self.long_tables),
+            Some(split) => self.knobs(SimParams::broad_grounding(split)),
             None if self.shifted_queues => SimParams {
                 topologies: vec![Topology::Queue],
                 queue_family: QueueFamily::Shifted,
@@ -65,7 +77,7 @@ impl GeneratorArgs {
     /// Settings for goal-prediction scenes (the robot a few metres from its target).
     pub(crate) fn goal(&self) -> SimParams {
         match self.split() {
-            Some(split) => SimParams::broad(split).with_long_tables(self.long_tables),
+            Some(split) => self.knobs(SimParams::broad(split)),
             None if self.shifted_queues => SimParams { queue_family: QueueFamily::Shifted, ..SimParams::default() },
             None => SimParams::default(),
         }

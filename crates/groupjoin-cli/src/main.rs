@@ -249,3 +249,42 @@ fn for_each_scene<T>(items: &[T], mut each: impl FnMut(&T) -> Result<String, Str
     }
     if failed > 0 { ExitCode::FAILURE } else { ExitCode::SUCCESS }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::{CommandFactory, Parser};
+
+    /// Two flattened argument structs can give one command two arguments with the same
+    /// id. clap checks that only in debug builds, and the release build then refuses every
+    /// command line of that subcommand ("required argument not provided"), so every
+    /// subcommand is checked here, whatever the profile.
+    #[test]
+    fn no_subcommand_has_two_arguments_with_one_id() {
+        fn walk(cmd: &clap::Command, path: &str) {
+            let mut seen = std::collections::HashSet::new();
+            for arg in cmd.get_arguments() {
+                assert!(seen.insert(arg.get_id().as_str()), "{path}: two arguments named {}", arg.get_id());
+            }
+            for sub in cmd.get_subcommands() {
+                walk(sub, &format!("{path} {}", sub.get_name()));
+            }
+        }
+        walk(&Cli::command(), "groupjoin");
+    }
+
+    #[test]
+    fn the_generator_knobs_parse_where_they_are_flattened() {
+        for line in [
+            "groupjoin train ranker --broad --long-tables 0.3 --mixed-labels 0.5",
+            "groupjoin simulate --broad --mixed-labels 1 --count 1 --seed 1 --out x",
+            "groupjoin eval grounding --shifted --mixed-labels 0.2",
+        ] {
+            if let Err(e) = Cli::try_parse_from(line.split(' ')) {
+                panic!("{line}: {e}");
+            }
+        }
+        assert!(Cli::try_parse_from("groupjoin train ranker --broad --mixed-labels 1.5".split(' ')).is_err());
+        assert!(Cli::try_parse_from("groupjoin train ranker --mixed-labels 0.5".split(' ')).is_err());
+    }
+}

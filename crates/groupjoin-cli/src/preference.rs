@@ -18,6 +18,7 @@ use std::process::ExitCode;
 
 use groupjoin::eval::fformation::{Dataset, leave_one_out_scenes};
 use groupjoin::eval::poses::{PoseReport, score};
+use groupjoin::geometry::Person;
 use groupjoin::geometry::Pose2;
 use groupjoin::geometry::math::Point2;
 use groupjoin::goal::clearance::Clearance;
@@ -27,6 +28,8 @@ use groupjoin::scene::Scene;
 use groupjoin::social::{JoinContext, Judge};
 use groupjoin::text::TextEncoder;
 use groupjoin_nn::train::TrainOptions;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::train::{RunArgs, RunDefaults};
 use crate::weights_or;
@@ -64,7 +67,15 @@ pub(crate) struct TrainPreferenceArgs {
     /// any is (0: the cut-off itself).
     #[arg(long, default_value_t = 0.0)]
     margin: f32,
-    /// Seed of the initialisation and shuffles.
+    /// Train on a second copy of every scene whose facings (members' and everyone else's)
+    /// are rounded to the nearest quarter turn of a frame turned at random: CoffeeBreak's
+    /// and GDet's annotations know a head's direction only that well, and a preference that
+    /// learnt fine facings from the other datasets misreads them. The decoder's map of the
+    /// copy is predicted from the rounded facings. Evaluation always uses the scenes as
+    /// recorded.
+    #[arg(long)]
+    quarter_turn_copies: bool,
+    /// Seed of the initialisation and shuffles (and of the quarter-turn copies' frames).
     #[arg(long, default_value_t = 7)]
     seed: u64,
     #[command(flatten)]
@@ -78,6 +89,15 @@ struct Prepared {
     joiner: Point2,
     map: EnergyMap,
     sample: Option<PreferenceSample>,
+    /// The sample of the scene's quarter-turn copy (`--quarter-turn-copies`).
+    copy: Option<PreferenceSample>,
+}
+
+impl Prepared {
+    /// What training reads of this scene: its sample and its copy's.
+    fn training_samples(&self) -> impl Iterator<Item = PreferenceSample> + '_ {
+        self.sample.iter().chain(&self.copy).cloned()
+    }
 }
 
 struct Fold {
@@ -85,7 +105,41 @@ struct Fold {
     scenes: Vec<Prepared>,
 }
 
-fn prepare(ds: &Dataset, goal: &GoalModel, text: &[f32], cfg: &PreferenceConfig) -> anyhow::Result<Fold> {
+/// `people` with every known facing rounded to the nearest quarter turn from `offset`.
+fn quarter_turns(people: &[Person], offset: f64) -> Vec<Person> {
+    let q = std::f64::consts::FRAC_PI_2;
+    people
+        .iter()
+        .map(|p| Person::new(p.id, p.position, p.yaw.map(|y| offset + ((y - offset) / q).round() * q)))
+        .collect()
+}
+
+/// The scene's quarter-turn copy's sample, in a frame turned by `offset`.
+fn quarter_turn_sample(
+    ctx: &JoinContext,
+    joiner: &Point2,
+    offset: f64,
+    goal: &GoalModel,
+    text: &[f32],
+    cfg: &PreferenceConfig,
+) -> anyhow::Result<Option<PreferenceSample>> {
+    let mut copy = ctx.clone();
+    copy.group.members = quarter_turns(&ctx.group.members, offset);
+    copy.others = quarter_turns(&ctx.others, offset);
+    let map = goal.predict(&GoalInput::from_context(&copy, text))?;
+    Ok(PreferenceSample::new(&copy.group.members, &copy.others, &map, joiner, cfg))
+}
+
+/// The dataset's leave-one-out scenes with their maps and samples; with `copies`, each
+/// also gets a quarter-turn copy in a frame drawn from `rng`.
+fn prepare(
+    ds: &Dataset,
+    goal: &GoalModel,
+    text: &[f32],
+    cfg: &PreferenceConfig,
+    copies: Option<&mut ChaCha8Rng>,
+) -> anyhow::Result<Fold> {
+    let mut copies = copies;
     let scenes = leave_one_out_scenes(ds);
     let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, &format!("{} scenes", ds.name));
     let mut out = Vec::with_capacity(scenes.len());
@@ -96,7 +150,14 @@ fn prepare(ds: &Dataset, goal: &GoalModel, text: &[f32], cfg: &PreferenceConfig)
         let joiner = Point2::new(j.x, j.y);
         let map = goal.predict(&GoalInput::from_context(&ctx, text))?;
         let sample = PreferenceSample::new(&ctx.group.members, &ctx.others, &map, &joiner, cfg);
-        out.push(Prepared { scene, ctx, joiner, map, sample });
+        let copy = match copies.as_deref_mut() {
+            Some(rng) => {
+                let offset = rng.random_range(0.0..std::f64::consts::FRAC_PI_2);
+                quarter_turn_sample(&ctx, &joiner, offset, goal, text, cfg)?
+            }
+            None => None,
+        };
+        out.push(Prepared { scene, ctx, joiner, map, sample, copy });
     }
     bar.finish_and_clear();
     Ok(Fold { name: ds.name.clone(), scenes: out })
@@ -114,14 +175,20 @@ pub(crate) fn train_preference(args: &TrainPreferenceArgs) -> anyhow::Result<Exi
         margin: args.margin,
         ..PreferenceConfig::default()
     };
+    let mut rng = args.quarter_turn_copies.then(|| ChaCha8Rng::seed_from_u64(args.seed ^ 0x90DE6));
     let folds: Vec<Fold> = Dataset::load_dir(&args.data)?
         .iter()
-        .map(|ds| prepare(ds, &goal, &text, &cfg))
+        .map(|ds| prepare(ds, &goal, &text, &cfg, rng.as_mut()))
         .collect::<anyhow::Result<_>>()?;
     let t = goal.config().temperature;
     for f in &folds {
         let samples = f.scenes.iter().filter(|s| s.sample.is_some()).count();
-        eprintln!("{}: {} leave-one-out scenes, {samples} with the person on a free cell", f.name, f.scenes.len());
+        let copies = f.scenes.iter().filter(|s| s.copy.is_some()).count();
+        eprintln!(
+            "{}: {} leave-one-out scenes, {samples} with the person on a free cell ({copies} of their quarter-turn copies)",
+            f.name,
+            f.scenes.len()
+        );
     }
     let base = args.run.options(args.seed, &PREFERENCE_RUN);
     let mut table = String::from(HEADER);
@@ -146,7 +213,7 @@ pub(crate) fn train_preference(args: &TrainPreferenceArgs) -> anyhow::Result<Exi
     let run = TrainOptions { run_dir: base.run_dir.join("all"), ..base.clone() };
     let mut varmap = groupjoin::goal::candle_nn::VarMap::new();
     let samples: Vec<PreferenceSample> =
-        all.iter().flat_map(|f| f.scenes.iter().filter_map(|s| s.sample.clone())).collect();
+        all.iter().flat_map(|f| f.scenes.iter().flat_map(Prepared::training_samples)).collect();
     let (net, history) = train(&cfg, &mut varmap, &samples, t, &run, |_, _| Ok(f64::NAN))?;
     drop(net);
     let out = weights_or(args.run.out.as_deref(), "preference");
@@ -170,7 +237,7 @@ fn fit(
     run: &TrainOptions,
 ) -> anyhow::Result<PreferenceNet> {
     let samples: Vec<PreferenceSample> =
-        train_on.iter().flat_map(|f| f.scenes.iter().filter_map(|s| s.sample.clone())).collect();
+        train_on.iter().flat_map(|f| f.scenes.iter().flat_map(Prepared::training_samples)).collect();
     let held_samples: Vec<&PreferenceSample> = held.scenes.iter().filter_map(|s| s.sample.as_ref()).collect();
     let device = groupjoin_nn::device();
     let mut varmap = groupjoin::goal::candle_nn::VarMap::new();
@@ -313,4 +380,24 @@ fn row(name: &str, method: &str, report: &PoseReport, poses: bool, nlls: Option<
         (format!("{mean:.2}"), format!("{:.2}", v.get(v.len() / 2).copied().unwrap_or(f64::NAN)))
     });
     format!("| {name} | {method} | {} | {pose} | {median} | {within} | {best} | {mean} | {med} |\n", all.scenes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    #[test]
+    fn quarter_turns_round_known_facings_in_the_turned_frame_only() {
+        let at = Point2::new(1.0, 2.0);
+        let people = [Person::new(1, at, Some(0.1)), Person::new(2, at, Some(1.4)), Person::new(3, at, None)];
+        let plain = quarter_turns(&people, 0.0);
+        assert!(plain[0].yaw.unwrap().abs() < 1e-12);
+        assert!((plain[1].yaw.unwrap() - FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(plain[2].yaw, None);
+        assert!(plain.iter().zip(&people).all(|(a, b)| a.id == b.id && a.position == b.position));
+        let turned = quarter_turns(&people, 0.3);
+        assert!((turned[0].yaw.unwrap() - 0.3).abs() < 1e-12);
+        assert!((turned[1].yaw.unwrap() - (0.3 + FRAC_PI_2)).abs() < 1e-12);
+    }
 }

@@ -192,12 +192,6 @@ pub(crate) struct TrainRankerArgs {
     /// The radius the --crowd-share bystanders stand within, metres.
     #[arg(long, default_value_t = 18.0)]
     crowd_radius: f64,
-    /// With --broad, the chance that a conversation around a table stands at a long
-    /// rectangular one, its members along any edge facing the point of the table
-    /// nearest their middle (`groupjoin_sim::Variation::long_tables`; not the held-out
-    /// table sides).
-    #[arg(long, default_value_t = 0.0)]
-    long_tables: f64,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -282,7 +276,7 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
         "the shifted split is never used for training or model selection: drop --shifted / --shifted-queues"
     );
     let mut sims = if generator.broad {
-        broad_training_scenes(args.count, args.seed, args.goal_scenes, args.long_tables)?
+        broad_training_scenes(args.count, args.seed, args.goal_scenes, (generator.long_tables, generator.mixed_labels))?
     } else {
         training_scenes(args.count, args.seed, args.goal_scenes)?
     };

@@ -131,14 +131,22 @@ pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Ve
 /// The broad generator's training scenes (its in-distribution split): `count` grounding
 /// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1, with a
 /// chance `long_tables` that a conversation around a table stands at a long one
-/// ([`groupjoin_sim::Variation::long_tables`]; 0 gives the scenes as they were).
+/// ([`groupjoin_sim::Variation::long_tables`]) and the chance `mixed_labels` that a
+/// group's landmark is labelled from another topology's pool
+/// ([`groupjoin_sim::Variation::mixed_labels`]); 0 for both gives the scenes as they were.
 ///
 /// # Errors
 /// The simulator's.
-pub fn broad_training_scenes(count: usize, seed: u64, goal_scenes: usize, long_tables: f64) -> Result<Vec<Simulated>> {
-    let grounding = SimParams::broad_grounding(Split::InDistribution).with_long_tables(long_tables);
+pub fn broad_training_scenes(
+    count: usize,
+    seed: u64,
+    goal_scenes: usize,
+    (long_tables, mixed_labels): (f64, f64),
+) -> Result<Vec<Simulated>> {
+    let knobs = |p: SimParams| p.with_long_tables(long_tables).with_mixed_labels(mixed_labels);
+    let grounding = knobs(SimParams::broad_grounding(Split::InDistribution));
     let mut sims = grounding_scenes_with(&grounding, seed, count, "ground_")?;
-    let params = SimParams::broad(Split::InDistribution).with_long_tables(long_tables);
+    let params = knobs(SimParams::broad(Split::InDistribution));
     for i in 0..goal_scenes {
         sims.push(detailed_at(1, i, "sim_", &params)?);
     }

@@ -158,11 +158,18 @@ pub struct Variation {
     /// sets it). Not the held-out [`Family::TableSides`], whose members line both long
     /// sides and face straight across.
     pub long_tables: f64,
+    /// Chance that a group's landmark takes its label from another topology's pool of the
+    /// same split (a conversation by a ticket window, a queue at a fountain), so that a
+    /// label's meaning alone does not say what the people near it are doing (default
+    /// `0`, so that the generators' scenes stay as they were; `groupjoin train ranker
+    /// --mixed-labels` sets it). An instruction naming the landmark names it by that
+    /// label.
+    pub mixed_labels: f64,
 }
 
 impl Default for Variation {
     fn default() -> Self {
-        Self { phones: 0.3, min_spacing: 0.4, max_spacing: 1.6, long_tables: 0.0 }
+        Self { phones: 0.3, min_spacing: 0.4, max_spacing: 1.6, long_tables: 0.0, mixed_labels: 0.0 }
     }
 }
 

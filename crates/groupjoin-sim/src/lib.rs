@@ -262,6 +262,16 @@ impl SimParams {
         }
         self
     }
+
+    /// These settings with the chance `mixed_labels` that a group's landmark is labelled
+    /// from another topology's pool ([`Variation::mixed_labels`]); settings without a
+    /// breadth are returned as they are.
+    pub fn with_mixed_labels(mut self, mixed_labels: f64) -> Self {
+        if let Some(b) = self.breadth.as_mut() {
+            b.variation.mixed_labels = mixed_labels;
+        }
+        self
+    }
 }
 
 /// One group of a simulated scene.
@@ -322,6 +332,7 @@ impl SimParams {
                 ("breadth.random_heading", b.random_heading),
                 ("breadth.variation.phones", b.variation.phones),
                 ("breadth.variation.long_tables", b.variation.long_tables),
+                ("breadth.variation.mixed_labels", b.variation.mixed_labels),
             ];
             if let Some((name, _)) = chances.iter().find(|(_, p)| !(0.0..=1.0).contains(p)) {
                 return bad(name, "must be a chance in [0, 1]");
@@ -500,11 +511,22 @@ fn attempt<R: Rng + ?Sized>(
     judge.judge(&joiner).pose().then_some(Simulated { scene, groups, cues, cue, family })
 }
 
-/// A landmark kind for a group of `topology`: the first generator's pool, or the split's.
+/// A landmark kind for a group of `topology`: the first generator's pool, or the split's
+/// (another topology's pool of that split with the chance [`Variation::mixed_labels`]).
 fn pick_kind<R: Rng + ?Sized>(rng: &mut R, params: &SimParams, topology: Topology) -> &'static LandmarkKind {
     match &params.breadth {
         None => language::pick(rng, language::landmarks(topology)),
-        Some(b) => language::pick::<&LandmarkKind, R>(rng, &phrasing::landmarks(b.split, topology)),
+        Some(b) => {
+            let mixed = b.variation.mixed_labels;
+            // No draw at 0, so that the scenes of every seed stay as they were.
+            let pool = if mixed > 0.0 && rng.random_bool(mixed) {
+                let others: Vec<Topology> = Topology::ALL.into_iter().filter(|t| *t != topology).collect();
+                *language::pick(rng, &others)
+            } else {
+                topology
+            };
+            language::pick::<&LandmarkKind, R>(rng, &phrasing::landmarks(b.split, pool))
+        }
     }
 }
 

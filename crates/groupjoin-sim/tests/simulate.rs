@@ -77,6 +77,44 @@ fn the_broad_generator_keeps_its_splits_apart() {
 }
 
 #[test]
+fn mixed_labels_come_from_the_other_topologies_pools_of_the_split_and_are_named_as_given() {
+    use groupjoin_sim::detailed_at;
+    use groupjoin_sim::phrasing::{Split, landmarks};
+    let pool_of = |split, label: &str| {
+        Topology::ALL.into_iter().filter(|t| landmarks(split, *t).iter().any(|k| k.label == label)).collect::<Vec<_>>()
+    };
+    for split in [Split::InDistribution, Split::Shifted] {
+        let plain = SimParams::broad_grounding(split);
+        // Zero draws nothing: the scenes of a seed stay as they were.
+        assert_eq!(
+            detailed_at(4, 0, "m", &plain.clone().with_mixed_labels(0.0)).unwrap(),
+            detailed_at(4, 0, "m", &plain).unwrap()
+        );
+        let mixed = plain.with_mixed_labels(1.0);
+        let (mut named, mut groups) = (0, 0);
+        for i in 0..40 {
+            let sim = detailed_at(4, i, "m", &mixed).unwrap();
+            for g in &sim.groups {
+                let pools = pool_of(split, g.kind.label);
+                assert!(!pools.is_empty(), "{split:?}: {} is not a label of the split", g.kind.label);
+                assert!(
+                    !pools.contains(&g.topology),
+                    "{split:?}: a {:?} got its own pool's {}",
+                    g.topology,
+                    g.kind.label
+                );
+                groups += 1;
+            }
+            let target = &sim.scene.landmarks[0].label;
+            named += usize::from(sim.scene.instruction.to_lowercase().contains(target.as_str()));
+        }
+        assert!(groups >= 80, "{groups} groups");
+        // Landmark cues still name the target's landmark by its (mixed) label.
+        assert!(named >= 5, "{split:?}: only {named} of 40 instructions name the target's landmark");
+    }
+}
+
+#[test]
 fn broad_scenes_have_crowds_unknown_facings_and_close_bystanders() {
     use groupjoin_sim::phrasing::Split;
     let params = SimParams::broad_grounding(Split::InDistribution);
