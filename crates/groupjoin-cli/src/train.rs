@@ -192,6 +192,12 @@ pub(crate) struct TrainRankerArgs {
     /// The radius the --crowd-share bystanders stand within, metres.
     #[arg(long, default_value_t = 18.0)]
     crowd_radius: f64,
+    /// Teach the topology head only with the scenes whose target's landmark is labelled
+    /// from its own topology's pool: with --mixed-labels, the ranking terms learn that a
+    /// label alone does not say what a group does, while the topology head keeps reading
+    /// what is at a group's middle (a juggler in a ring of people, a table in a circle).
+    #[arg(long)]
+    topology_from_own_labels: bool,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -289,7 +295,16 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
             sims.extend(datasets.iter().flat_map(|d| groupjoin::eval::fformation::grounding_scenes(d, 100 + p)));
         }
     }
-    let train = samples(&sims, &labels, &cfg, args.train_seed, args.other_groups)?;
+    let mut train = samples(&sims, &labels, &cfg, args.train_seed, args.other_groups)?;
+    if args.topology_from_own_labels {
+        // `samples` gives one sample per scene, in order.
+        for (sim, sample) in sims.iter().zip(train.iter_mut()) {
+            let target = &sim.groups[0];
+            if groupjoin::sim::phrasing::label_is_mixed(target.topology, target.kind.label) {
+                sample.topology = None;
+            }
+        }
+    }
     let rows: usize = train.iter().map(|s| s.hypotheses.len()).sum();
     eprintln!(
         "built {} samples ({rows} hypotheses; {}; {crowded} of them in a crowd) in {:.1} s",

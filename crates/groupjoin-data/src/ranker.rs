@@ -281,7 +281,7 @@ pub fn samples(
             mismatched: encoded[2 * k + 1].clone(),
             hypotheses: members,
             f1: f1s,
-            topology: s.groups[0].topology.index() as u32,
+            topology: Some(s.groups[0].topology.index() as u32),
         });
     }
     Ok(out)

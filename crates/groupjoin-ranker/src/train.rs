@@ -39,8 +39,10 @@ pub struct Sample {
     pub hypotheses: Vec<Vec<usize>>,
     /// F1 of each hypothesis with the true group (the first is 1).
     pub f1: Vec<f32>,
-    /// Index of the true topology in `Topology::ALL`.
-    pub topology: u32,
+    /// Index of the true topology in `Topology::ALL`; `None` where the scene should not
+    /// teach the topology head (its target's landmark labelled from another topology's
+    /// pool, say), so that only the ranking terms read it.
+    pub topology: Option<u32>,
 }
 
 /// The parts of a mini-batch's loss.
@@ -80,7 +82,8 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
     let enc = model.encode(&batch)?;
     let (mut rows, mut membership, mut stats) = (Vec::new(), Vec::new(), Vec::new());
     let (mut better, mut worse, mut margins) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut truth_rows, mut mismatched_rows, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut truth_rows, mut mismatched_rows) = (Vec::new(), Vec::new());
+    let (mut topology_rows, mut labels) = (Vec::new(), Vec::new());
     let mut spans = Vec::new();
     for (i, s) in samples.iter().enumerate() {
         let offset = rows.len() as u32;
@@ -104,7 +107,10 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
         rows.push(2 * i as u32 + 1);
         membership.extend(membership_row(&s.scene, &s.hypotheses[0], p, l));
         stats.extend(hypothesis_features(&s.scene, &s.hypotheses[0]));
-        labels.push(s.topology);
+        if let Some(t) = s.topology {
+            topology_rows.push(offset);
+            labels.push(t);
+        }
     }
     let r = rows.len();
     let ids = |v: Vec<u32>| {
@@ -127,7 +133,11 @@ pub fn batch_loss(model: &GeoEncoder, samples: &[&Sample], device: &Device) -> R
         &scores.index_select(&ids(mismatched_rows)?, 0)?,
         TEXT_MARGIN,
     )?;
-    let topo = candle_nn::loss::cross_entropy(&topology.index_select(&truth_rows, 0)?, &ids(labels)?)?;
+    let topo = if labels.is_empty() {
+        Tensor::zeros((), DType::F32, device)?
+    } else {
+        candle_nn::loss::cross_entropy(&topology.index_select(&ids(topology_rows)?, 0)?, &ids(labels)?)?
+    };
     let mut listwise = Vec::with_capacity(spans.len());
     for &(start, len) in &spans {
         let logits = (scores.narrow(0, start, len)? / LISTWISE_TEMPERATURE)?;
@@ -223,7 +233,13 @@ mod tests {
     use groupjoin_geometry::{Person, Pose2};
     use rand::{RngExt, SeedableRng};
 
-    fn sample(rng: &mut rand_chacha::ChaCha8Rng, cfg: &Config, people: usize, tokens: usize, topology: u32) -> Sample {
+    fn sample(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        cfg: &Config,
+        people: usize,
+        tokens: usize,
+        topology: Option<u32>,
+    ) -> Sample {
         let persons: Vec<Person> = (0..people as u32)
             .map(|i| {
                 let yaw = if i % 3 == 0 { None } else { Some(rng.random_range(-3.0..3.0)) };
@@ -277,7 +293,7 @@ mod tests {
         reseed(&varmap, 3).expect("reseed");
         stir_zeros(&varmap, 3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let samples = [sample(&mut rng, &cfg, 6, 5, 0), sample(&mut rng, &cfg, 8, 7, 2)];
+        let samples = [sample(&mut rng, &cfg, 6, 5, Some(0)), sample(&mut rng, &cfg, 8, 7, Some(2))];
         let refs: Vec<&Sample> = samples.iter().collect();
         let loss = batch_loss(&model, &refs, &device).expect("loss");
         assert!(loss.hypothesis > 0.0 && loss.text > 0.0 && loss.topology > 0.0 && loss.listwise > 0.0, "{loss:?}");
@@ -289,6 +305,24 @@ mod tests {
             let norm: f32 = g.sqr().and_then(|t| t.sum_all()).and_then(|t| t.to_scalar()).expect("norm");
             assert!(norm > 0.0 && norm.is_finite(), "{name}: gradient norm {norm}");
         }
+    }
+
+    #[test]
+    fn scenes_without_a_topology_target_leave_the_topology_term_to_the_others() {
+        let cfg = tiny(1, Readout::Shared);
+        let varmap = VarMap::new();
+        let device = Device::Cpu;
+        let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let (known, unknown) = (sample(&mut rng, &cfg, 6, 5, Some(2)), sample(&mut rng, &cfg, 7, 6, None));
+        let both = batch_loss(&model, &[&known, &unknown], &device).expect("loss");
+        let alone = batch_loss(&model, &[&known], &device).expect("loss");
+        // The topology term is the known scene's alone; the ranking terms read both.
+        assert!((both.topology - alone.topology).abs() < 1e-5, "{both:?} / {alone:?}");
+        assert!(both.topology > 0.0);
+        let none = batch_loss(&model, &[&unknown], &device).expect("loss");
+        assert!(none.topology == 0.0 && none.listwise > 0.0, "{none:?}");
+        none.total.backward().expect("a batch without topology targets still trains");
     }
 
     #[test]
@@ -306,7 +340,7 @@ mod tests {
         let model = GeoEncoder::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &device)).expect("model");
         stir_zeros(&varmap, 9);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let (small, big) = (sample(&mut rng, &cfg, 5, 4, 1), sample(&mut rng, &cfg, 11, 9, 1));
+        let (small, big) = (sample(&mut rng, &cfg, 5, 4, Some(1)), sample(&mut rng, &cfg, 11, 9, Some(1)));
         let ranker = crate::Ranker::from_model(model);
         let alone = ranker.rank_features(&small.scene, &small.text, &small.hypotheses).expect("rank");
         // The same scene padded next to a bigger one.

@@ -686,6 +686,15 @@ pub fn landmarks(split: Split, topology: Topology) -> Vec<&'static LandmarkKind>
     }
 }
 
+/// Whether `label` belongs to another topology's pool than `topology`'s (in either split):
+/// a label that [`crate::Variation::mixed_labels`] drew from elsewhere.
+pub fn label_is_mixed(topology: Topology, label: &str) -> bool {
+    let holds = |t: Topology| {
+        [Split::InDistribution, Split::Shifted].into_iter().any(|s| landmarks(s, t).iter().any(|k| k.label == label))
+    };
+    !holds(topology) && Topology::ALL.into_iter().any(holds)
+}
+
 fn topology_index(t: Topology) -> usize {
     Topology::ALL.iter().position(|x| *x == t).expect("a topology")
 }

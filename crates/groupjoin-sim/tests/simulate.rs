@@ -90,6 +90,8 @@ fn mixed_labels_come_from_the_other_topologies_pools_of_the_split_and_are_named_
             detailed_at(4, 0, "m", &plain.clone().with_mixed_labels(0.0)).unwrap(),
             detailed_at(4, 0, "m", &plain).unwrap()
         );
+        let own = detailed_at(4, 1, "m", &plain).unwrap();
+        assert!(own.groups.iter().all(|g| !groupjoin_sim::phrasing::label_is_mixed(g.topology, g.kind.label)));
         let mixed = plain.with_mixed_labels(1.0);
         let (mut named, mut groups) = (0, 0);
         for i in 0..40 {
