@@ -137,9 +137,8 @@ fn prepare(
     goal: &GoalModel,
     text: &[f32],
     cfg: &PreferenceConfig,
-    copies: Option<&mut ChaCha8Rng>,
+    mut copies: Option<&mut ChaCha8Rng>,
 ) -> anyhow::Result<Fold> {
-    let mut copies = copies;
     let scenes = leave_one_out_scenes(ds);
     let bar = groupjoin_nn::train::progress_bar(scenes.len() as u64, &format!("{} scenes", ds.name));
     let mut out = Vec::with_capacity(scenes.len());

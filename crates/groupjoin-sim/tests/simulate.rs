@@ -105,6 +105,7 @@ fn mixed_labels_come_from_the_other_topologies_pools_of_the_split_and_are_named_
                     g.topology,
                     g.kind.label
                 );
+                assert!(groupjoin_sim::phrasing::label_is_mixed(g.topology, g.kind.label), "{}", g.kind.label);
                 groups += 1;
             }
             let target = &sim.scene.landmarks[0].label;
