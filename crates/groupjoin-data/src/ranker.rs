@@ -241,7 +241,9 @@ fn training_hypotheses(
 }
 
 /// Training samples of simulated scenes, seeded by `seed`; with `other_groups`, each
-/// scene's other groups are among its negatives (see `training_hypotheses`).
+/// scene's other groups are among its negatives (see `training_hypotheses`). One sample
+/// per scene, in the order of `sims`, so that a caller can edit a scene's sample by what
+/// the simulator knows of it (`groupjoin train ranker --topology-from-own-labels` does).
 ///
 /// # Errors
 /// The encoder's, the generator's, and [`crate::DataError::Scene`] for a scene without
