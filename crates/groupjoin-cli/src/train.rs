@@ -59,6 +59,39 @@ pub(crate) enum TrainCommand {
         #[arg(long, default_value_t = 1e-3)]
         ridge: f64,
     },
+    /// Blend two weight directories of one model (WiSE-FT): every tensor becomes
+    /// (1 - T) * FROM + T * TO, written with their config.json to --out. Meant for a
+    /// fine-tuned model (TO) and the one it started from (FROM). A ranker's calibration is
+    /// not carried over: refit it with `train calibration --ranker OUT`.
+    Blend {
+        /// Which model the two directories hold (their configurations are compared as
+        /// that model's).
+        #[arg(long, value_enum)]
+        model: BlendedModel,
+        /// The model the fine-tuning started from.
+        #[arg(long)]
+        from: PathBuf,
+        /// The fine-tuned model.
+        #[arg(long)]
+        to: PathBuf,
+        /// How far towards --to, in [0, 1].
+        #[arg(long)]
+        t: f64,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// The models `train blend` knows.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub(crate) enum BlendedModel {
+    /// The GeoEncoder ranker.
+    Ranker,
+    /// The goal decoder.
+    Goal,
+    /// The offline appearance cue.
+    Appearance,
 }
 
 /// What every training run shares; the defaults are each model's.
@@ -211,6 +244,16 @@ pub(crate) fn run(command: TrainCommand) -> anyhow::Result<ExitCode> {
         TrainCommand::Appearance(args) => crate::appearance::train_appearance(&args),
         TrainCommand::Regression { data, out, ridge } => {
             train_regression(&data, &weights_or(out.as_deref(), "regression"), ridge)
+        }
+        TrainCommand::Blend { model, from, to, t, out } => {
+            let blend = match model {
+                BlendedModel::Ranker => groupjoin_nn::dir::blend::<groupjoin::ranker::Config>,
+                BlendedModel::Goal => groupjoin_nn::dir::blend::<groupjoin::goal::Config>,
+                BlendedModel::Appearance => groupjoin_nn::dir::blend::<groupjoin::ranker::appearance::AppearanceConfig>,
+            };
+            blend(&from, &to, t, &out)?;
+            eprintln!("wrote {} ({t} of the way from {} to {})", out.display(), from.display(), to.display());
+            Ok(ExitCode::SUCCESS)
         }
     }
 }

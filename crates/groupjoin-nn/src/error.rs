@@ -44,6 +44,16 @@ pub enum NnError {
         /// What is wrong.
         reason: String,
     },
+    /// Two model directories that were to be blended are not of one architecture.
+    #[error("{} and {} do not match: {what}", from.display(), to.display())]
+    Mismatch {
+        /// The first directory.
+        from: PathBuf,
+        /// The second directory.
+        to: PathBuf,
+        /// What differs (the configuration, or a tensor's name or shape).
+        what: String,
+    },
 }
 
 /// `Result` with [`NnError`].

@@ -8,7 +8,8 @@
 //!   with candle's weights and results (candle 0.11's CPU kernels are slow at these
 //!   small shapes);
 //! - [`dir`]: a model directory (`config.json` + `model.safetensors`), loaded and
-//!   saved with errors that name the file;
+//!   saved with errors that name the file, and two such directories blended in weight
+//!   space (a fine-tuned model and its start, WiSE-FT);
 //! - [`train`]: options with documented defaults, seeded initialisation, resume from
 //!   the newest checkpoint, the cosine schedule, the JSON-lines log, a progress bar.
 //!
