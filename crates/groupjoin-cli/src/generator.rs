@@ -58,7 +58,10 @@ impl GeneratorArgs {
 
     /// `params` with the flags' variation knobs.
     fn knobs(&self, params: SimParams) -> SimParams {
-        params.with_long_tables(self.long_tables).with_mixed_labels(self.mixed_labels)
+        params.with_variation(|v| {
+            v.long_tables = self.long_tables;
+            v.mixed_labels = self.mixed_labels;
+        })
     }
 
     /// Settings for grounding scenes.

@@ -143,7 +143,12 @@ pub fn broad_training_scenes(
     goal_scenes: usize,
     (long_tables, mixed_labels): (f64, f64),
 ) -> Result<Vec<Simulated>> {
-    let knobs = |p: SimParams| p.with_long_tables(long_tables).with_mixed_labels(mixed_labels);
+    let knobs = |p: SimParams| {
+        p.with_variation(|v| {
+            v.long_tables = long_tables;
+            v.mixed_labels = mixed_labels;
+        })
+    };
     let grounding = knobs(SimParams::broad_grounding(Split::InDistribution));
     let mut sims = grounding_scenes_with(&grounding, seed, count, "ground_")?;
     let params = knobs(SimParams::broad(Split::InDistribution));

@@ -253,22 +253,12 @@ impl SimParams {
         Self { max_distractors: 4, max_bystanders: 6, breadth: Some(Breadth::new(split)), ..Self::grounding() }
     }
 
-    /// These settings with the chance `long_tables` that a conversation around a table
-    /// stands at a long one ([`Variation::long_tables`]); settings without a breadth
-    /// (the first generator) have no long tables and are returned as they are.
-    pub fn with_long_tables(mut self, long_tables: f64) -> Self {
+    /// These settings with their breadth's [`Variation`] edited by `edit` (for example
+    /// `|v| v.long_tables = 0.3`, or [`Variation::mixed_labels`]); settings without a
+    /// breadth (the first generator) have no variation and are returned as they are.
+    pub fn with_variation(mut self, edit: impl FnOnce(&mut Variation)) -> Self {
         if let Some(b) = self.breadth.as_mut() {
-            b.variation.long_tables = long_tables;
-        }
-        self
-    }
-
-    /// These settings with the chance `mixed_labels` that a group's landmark is labelled
-    /// from another topology's pool ([`Variation::mixed_labels`]); settings without a
-    /// breadth are returned as they are.
-    pub fn with_mixed_labels(mut self, mixed_labels: f64) -> Self {
-        if let Some(b) = self.breadth.as_mut() {
-            b.variation.mixed_labels = mixed_labels;
+            edit(&mut b.variation);
         }
         self
     }

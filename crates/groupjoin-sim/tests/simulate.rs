@@ -87,12 +87,12 @@ fn mixed_labels_come_from_the_other_topologies_pools_of_the_split_and_are_named_
         let plain = SimParams::broad_grounding(split);
         // Zero draws nothing: the scenes of a seed stay as they were.
         assert_eq!(
-            detailed_at(4, 0, "m", &plain.clone().with_mixed_labels(0.0)).unwrap(),
+            detailed_at(4, 0, "m", &plain.clone().with_variation(|v| v.mixed_labels = 0.0)).unwrap(),
             detailed_at(4, 0, "m", &plain).unwrap()
         );
         let own = detailed_at(4, 1, "m", &plain).unwrap();
         assert!(own.groups.iter().all(|g| !groupjoin_sim::phrasing::label_is_mixed(g.topology, g.kind.label)));
-        let mixed = plain.with_mixed_labels(1.0);
+        let mixed = plain.with_variation(|v| v.mixed_labels = 1.0);
         let (mut named, mut groups) = (0, 0);
         for i in 0..40 {
             let sim = detailed_at(4, i, "m", &mixed).unwrap();
