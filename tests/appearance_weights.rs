@@ -24,10 +24,10 @@ use rand::{RngExt, SeedableRng};
 /// shifted split; and the least gain the cue must bring on each (held-out thing names
 /// are where it helps least).
 const RECORDED: [(Split, Reference, (f64, f64), f64); 4] = [
-    (Split::InDistribution, Reference::Clothing, (0.9461, 0.6480), 0.2),
-    (Split::Shifted, Reference::Clothing, (0.9033, 0.6511), 0.2),
-    (Split::InDistribution, Reference::Carried, (0.8834, 0.5069), 0.2),
-    (Split::Shifted, Reference::Carried, (0.6450, 0.5490), 0.05),
+    (Split::InDistribution, Reference::Clothing, (0.9718, 0.7032), 0.2),
+    (Split::Shifted, Reference::Clothing, (0.9049, 0.7031), 0.2),
+    (Split::InDistribution, Reference::Carried, (0.8921, 0.4931), 0.2),
+    (Split::Shifted, Reference::Carried, (0.6491, 0.5342), 0.05),
 ];
 
 /// Recorded too: of the in-distribution scenes with a colour nobody wears, how many there
