@@ -1,7 +1,7 @@
 //! Which simulator a command's scenes come from: the first generator, the broad one
 //! (issue 12's domain randomisation) or the broad one's shifted split.
 
-use groupjoin::sim::{QueueFamily, SimParams, Split};
+use groupjoin::sim::{QueueFamily, SimParams, Split, Variation};
 use groupjoin::social::Topology;
 
 /// The generator flags shared by `simulate`, `eval grounding` and `train`.
@@ -56,12 +56,15 @@ impl GeneratorArgs {
         }
     }
 
+    /// Sets the flags' variation knobs in `v`.
+    pub(crate) fn edit_variation(&self, v: &mut Variation) {
+        v.long_tables = self.long_tables;
+        v.mixed_labels = self.mixed_labels;
+    }
+
     /// `params` with the flags' variation knobs.
     fn knobs(&self, params: SimParams) -> SimParams {
-        params.with_variation(|v| {
-            v.long_tables = self.long_tables;
-            v.mixed_labels = self.mixed_labels;
-        })
+        params.with_variation(|v| self.edit_variation(v))
     }
 
     /// Settings for grounding scenes.

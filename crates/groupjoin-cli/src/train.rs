@@ -325,7 +325,7 @@ fn train_ranker(args: &TrainRankerArgs) -> anyhow::Result<ExitCode> {
         "the shifted split is never used for training or model selection: drop --shifted / --shifted-queues"
     );
     let mut sims = if generator.broad {
-        broad_training_scenes(args.count, args.seed, args.goal_scenes, (generator.long_tables, generator.mixed_labels))?
+        broad_training_scenes(args.count, args.seed, args.goal_scenes, |v| generator.edit_variation(v))?
     } else {
         training_scenes(args.count, args.seed, args.goal_scenes)?
     };

@@ -15,7 +15,7 @@ use groupjoin_ranker::{
 };
 use groupjoin_scene::{Scene, Topology};
 use groupjoin_sim::language;
-use groupjoin_sim::{SimParams, Simulated, Split, detailed_at};
+use groupjoin_sim::{SimParams, Simulated, Split, Variation, detailed_at};
 use groupjoin_text::{EmbeddingCache, TextEncoder};
 use rand::seq::IndexedRandom;
 use rand::{RngExt, SeedableRng};
@@ -129,11 +129,10 @@ pub fn training_scenes(count: usize, seed: u64, goal_scenes: usize) -> Result<Ve
 }
 
 /// The broad generator's training scenes (its in-distribution split): `count` grounding
-/// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1, with a
-/// chance `long_tables` that a conversation around a table stands at a long one
-/// ([`groupjoin_sim::Variation::long_tables`]) and the chance `mixed_labels` that a
-/// group's landmark is labelled from another topology's pool
-/// ([`groupjoin_sim::Variation::mixed_labels`]); 0 for both gives the scenes as they were.
+/// scenes of `seed`, then `goal_scenes` of its goal-prediction scenes of seed 1, both with
+/// their [`Variation`] edited by `variation` (for example
+/// [`Variation::long_tables`] or [`Variation::mixed_labels`]); an edit that changes
+/// nothing gives the scenes as they were.
 ///
 /// # Errors
 /// The simulator's.
@@ -141,14 +140,9 @@ pub fn broad_training_scenes(
     count: usize,
     seed: u64,
     goal_scenes: usize,
-    (long_tables, mixed_labels): (f64, f64),
+    variation: impl Fn(&mut Variation),
 ) -> Result<Vec<Simulated>> {
-    let knobs = |p: SimParams| {
-        p.with_variation(|v| {
-            v.long_tables = long_tables;
-            v.mixed_labels = mixed_labels;
-        })
-    };
+    let knobs = |p: SimParams| p.with_variation(&variation);
     let grounding = knobs(SimParams::broad_grounding(Split::InDistribution));
     let mut sims = grounding_scenes_with(&grounding, seed, count, "ground_")?;
     let params = knobs(SimParams::broad(Split::InDistribution));
