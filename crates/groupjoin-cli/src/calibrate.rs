@@ -16,6 +16,7 @@ use groupjoin::ranker::evidence::Evidence;
 use groupjoin::sim::Simulated;
 use groupjoin::sim::language::Cue;
 use groupjoin::sim::{SimParams, Split};
+use groupjoin::social::Topology;
 use groupjoin::text::TextEncoder;
 use groupjoin_data::ranker::{Labels, Prepared, encode_all, grounding_scenes_with};
 
@@ -77,20 +78,52 @@ struct Ranked {
     instruction: String,
     best: Vec<u32>,
     topology: String,
-    picked: String,
+    picked: Picked,
 }
 
-/// What the best candidate is among the scene's true groups (for the dump).
-fn picked(best: &[u32], s: &Simulated) -> String {
-    for g in &s.groups {
-        let inside = best.iter().filter(|id| g.members.contains(id)).count();
-        if inside == best.len() {
-            let whole = if inside == g.members.len() { "whole" } else { "part of" };
-            return format!("{whole} a {:?}", g.topology);
+/// What the best candidate is among the scene's true groups.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Picked {
+    /// Every member of one true group, and only them.
+    Whole(Topology),
+    /// Some members of one true group, and only them.
+    Part(Topology),
+    /// People of no single group: `grouped` of `of` belong to some group.
+    Mixed { grouped: usize, of: usize },
+}
+
+impl Picked {
+    /// What `best` is among the true groups of `s`.
+    fn of(best: &[u32], s: &Simulated) -> Self {
+        for g in &s.groups {
+            let inside = best.iter().filter(|id| g.members.contains(id)).count();
+            if inside == best.len() {
+                return if inside == g.members.len() { Self::Whole(g.topology) } else { Self::Part(g.topology) };
+            }
+        }
+        let grouped = best.iter().filter(|id| s.groups.iter().any(|g| g.members.contains(id))).count();
+        Self::Mixed { grouped, of: best.len() }
+    }
+
+    /// The row of [`print_misses`] a miss falls in.
+    fn kind(self) -> &'static str {
+        match self {
+            Self::Whole(_) => "another whole group",
+            Self::Part(_) => "part of another group",
+            Self::Mixed { grouped: 0, .. } => "bystanders only",
+            Self::Mixed { .. } => "bystanders with group members",
         }
     }
-    let grouped = best.iter().filter(|id| s.groups.iter().any(|g| g.members.contains(id))).count();
-    format!("{grouped} of {} in groups", best.len())
+}
+
+impl std::fmt::Display for Picked {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Whole(t) => write!(f, "whole a {t:?}"),
+            Self::Part(t) => write!(f, "part of a {t:?}"),
+            Self::Mixed { grouped, of } => write!(f, "{grouped} of {of} in groups"),
+        }
+    }
 }
 
 /// Which scenes [`rank_all`] ranks.
@@ -166,7 +199,7 @@ fn rank_all(
             instruction: s.scene.instruction.clone(),
             best: prep.candidates[ranking.best].clone(),
             topology: format!("{:?}", s.groups[0].topology),
-            picked: picked(&prep.candidates[ranking.best], s),
+            picked: Picked::of(&prep.candidates[ranking.best], s),
         });
     }
     bar.finish_and_clear();
@@ -320,12 +353,37 @@ fn print_trade_off(c: &Confidence, sets: &[(&str, Vec<Ranked>)], bests: &[f64]) 
     }
 }
 
+/// Where "no group fits" is missed: of the test scenes whose target was removed, those
+/// the calibration `c` answers with a group, by the instruction's cue and by what that
+/// group is among the scene's true groups (another group of people standing at the
+/// named place is not the same miss as bystanders there).
+fn print_misses(c: &Confidence, sets: &[(&str, Vec<Ranked>)]) {
+    let chosen: &[usize] = if sets.len() > SHIFTED_ABSENT { &[TEST_ABSENT, SHIFTED_ABSENT] } else { &[TEST_ABSENT] };
+    let kinds = ["another whole group", "part of another group", "bystanders only", "bystanders with group members"];
+    println!("\nWhere \"no group fits\" is missed (scenes whose target was removed, answered with a group):\n");
+    println!("| scenes | cue | removed | missed | {} |", kinds.join(" | "));
+    println!("{}|", "|---".repeat(4 + kinds.len()));
+    for &i in chosen {
+        let (name, set) = (&sets[i].0, &sets[i].1);
+        let mut cues: Vec<Cue> = set.iter().map(|r| r.cue).collect();
+        cues.sort_by_key(|c| format!("{c:?}"));
+        cues.dedup();
+        for cue in cues {
+            let of_cue: Vec<&Ranked> = set.iter().filter(|r| r.cue == cue).collect();
+            let missed: Vec<&&Ranked> = of_cue.iter().filter(|r| c.fits_evidence(&r.scores, &r.evidence)).collect();
+            let cells: Vec<String> =
+                kinds.iter().map(|k| missed.iter().filter(|r| r.picked.kind() == *k).count().to_string()).collect();
+            println!("| {name} | {cue:?} | {} | {} | {} |", of_cue.len(), missed.len(), cells.join(" | "));
+        }
+    }
+}
+
 /// Every ranked scene's evidence, one JSON line each.
 fn write_dump(file: &std::path::Path, sets: &[(&str, Vec<Ranked>)]) -> anyhow::Result<()> {
     let mut lines = String::new();
     for (name, set) in sets {
         for r in set {
-            let row = serde_json::json!({"set": name, "cue": format!("{:?}", r.cue), "exact": r.exact, "features": r.evidence.features, "instruction": r.instruction, "best": r.best, "topology": r.topology, "picked": r.picked});
+            let row = serde_json::json!({"set": name, "cue": format!("{:?}", r.cue), "exact": r.exact, "features": r.evidence.features, "instruction": r.instruction, "best": r.best, "topology": r.topology, "picked": r.picked.to_string()});
             lines.push_str(&format!("{row}\n"));
         }
     }
@@ -357,6 +415,7 @@ pub(crate) fn calibrate(args: &CalibrationArgs) -> anyhow::Result<ExitCode> {
         println!("{}", report(name, &c, set));
     }
     print_trade_off(&c, &sets, &bests);
+    print_misses(&c, &sets);
     if let Some(file) = &args.dump {
         write_dump(file, &sets)?;
     }
