@@ -81,6 +81,10 @@ struct Ranked {
     picked: Picked,
 }
 
+/// The kinds of [`Picked`] that [`print_misses`] tells apart, by [`Picked::kind`].
+const MISS_KINDS: [&str; 4] =
+    ["another whole group", "part of another group", "bystanders only", "bystanders with group members"];
+
 /// What the best candidate is among the scene's true groups.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Picked {
@@ -105,13 +109,13 @@ impl Picked {
         Self::Mixed { grouped, of: best.len() }
     }
 
-    /// The row of [`print_misses`] a miss falls in.
-    fn kind(self) -> &'static str {
+    /// The column of [`print_misses`] (an index into [`MISS_KINDS`]) a miss falls in.
+    fn kind(self) -> usize {
         match self {
-            Self::Whole(_) => "another whole group",
-            Self::Part(_) => "part of another group",
-            Self::Mixed { grouped: 0, .. } => "bystanders only",
-            Self::Mixed { .. } => "bystanders with group members",
+            Self::Whole(_) => 0,
+            Self::Part(_) => 1,
+            Self::Mixed { grouped: 0, .. } => 2,
+            Self::Mixed { .. } => 3,
         }
     }
 }
@@ -359,10 +363,9 @@ fn print_trade_off(c: &Confidence, sets: &[(&str, Vec<Ranked>)], bests: &[f64]) 
 /// named place is not the same miss as bystanders there).
 fn print_misses(c: &Confidence, sets: &[(&str, Vec<Ranked>)]) {
     let chosen: &[usize] = if sets.len() > SHIFTED_ABSENT { &[TEST_ABSENT, SHIFTED_ABSENT] } else { &[TEST_ABSENT] };
-    let kinds = ["another whole group", "part of another group", "bystanders only", "bystanders with group members"];
     println!("\nWhere \"no group fits\" is missed (scenes whose target was removed, answered with a group):\n");
-    println!("| scenes | cue | removed | missed | {} |", kinds.join(" | "));
-    println!("{}|", "|---".repeat(4 + kinds.len()));
+    println!("| scenes | cue | removed | missed | {} |", MISS_KINDS.join(" | "));
+    println!("{}|", "|---".repeat(4 + MISS_KINDS.len()));
     for &i in chosen {
         let (name, set) = (&sets[i].0, &sets[i].1);
         let mut cues: Vec<Cue> = set.iter().map(|r| r.cue).collect();
@@ -371,8 +374,9 @@ fn print_misses(c: &Confidence, sets: &[(&str, Vec<Ranked>)]) {
         for cue in cues {
             let of_cue: Vec<&Ranked> = set.iter().filter(|r| r.cue == cue).collect();
             let missed: Vec<&&Ranked> = of_cue.iter().filter(|r| c.fits_evidence(&r.scores, &r.evidence)).collect();
-            let cells: Vec<String> =
-                kinds.iter().map(|k| missed.iter().filter(|r| r.picked.kind() == *k).count().to_string()).collect();
+            let cells: Vec<String> = (0..MISS_KINDS.len())
+                .map(|k| missed.iter().filter(|r| r.picked.kind() == k).count().to_string())
+                .collect();
             println!("| {name} | {cue:?} | {} | {} | {} |", of_cue.len(), missed.len(), cells.join(" | "));
         }
     }
