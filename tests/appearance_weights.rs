@@ -22,11 +22,11 @@ use rand::{RngExt, SeedableRng};
 /// Recorded in `weights/appearance/PROVENANCE.md`: F1 on the fixed sets by clothing
 /// colour and by a carried thing, with the cue and without it, in distribution and on the
 /// shifted split; and the least gain the cue must bring on each (held-out thing names
-/// are where it helps least; on the shifted clothing set the gain is 0.200 over the
+/// are where it helps least; on the shifted clothing set the gain is 0.199 over the
 /// ranker's run 6, whose geometry alone does better there, so its bound is 0.19).
 const RECORDED: [(Split, Reference, (f64, f64), f64); 4] = [
     (Split::InDistribution, Reference::Clothing, (0.9718, 0.7357), 0.2),
-    (Split::Shifted, Reference::Clothing, (0.9049, 0.7049), 0.19),
+    (Split::Shifted, Reference::Clothing, (0.9049, 0.7059), 0.19),
     (Split::InDistribution, Reference::Carried, (0.8921, 0.5135), 0.2),
     (Split::Shifted, Reference::Carried, (0.6392, 0.5733), 0.05),
 ];

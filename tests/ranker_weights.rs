@@ -26,7 +26,7 @@ struct Recorded {
 
 /// Recorded in `weights/ranker/PROVENANCE.md`.
 const SHIPPED: Recorded =
-    Recorded { f1: 0.9775, topology: 0.9900, no_fit: 1, no_fit_below: -0.4991, absent_threshold: 0.9538 };
+    Recorded { f1: 0.9825, topology: 0.9900, no_fit: 0, no_fit_below: -0.5488, absent_threshold: 0.9551 };
 
 #[test]
 fn shipped_ranker_reproduces_its_recorded_figures() {

@@ -43,28 +43,41 @@ impl Default for ChainParams {
 /// to its head, the whole chain and every part of it that still ends at the head (a
 /// bystander behind the tail, facing the same way, would otherwise always be counted
 /// in). Chains are at least two people long; people with an unknown facing are never
-/// behind anyone, but may be the head. At most `people.len()` chains are followed, so
-/// the count is below `people.len()` squared / 2 and, for queues of bounded length,
-/// linear in the scene.
+/// behind anyone, but may be the head. Chains follow two readings of who stands behind
+/// whom: the one-to-one links of the line (nearest and straightest first, so one person
+/// is behind at most one other), and each person's own first choice, where two people
+/// may stand behind the same one (a bystander beside the line who faces a member's back
+/// more squarely than the next in line does would otherwise cut the line there). At
+/// most `2 * people.len()` chains are followed, so the count is below `people.len()`
+/// squared and, for queues of bounded length, linear in the scene.
 pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId>> {
     let people = &crate::by_id(people);
-    let ahead = next_in_line(people, params);
-    let follower = followers(&ahead);
+    let links = candidate_links(people, params);
+    let mut own_choice: Vec<Option<usize>> = vec![None; people.len()];
+    for &(_, i, j) in &links {
+        own_choice[i].get_or_insert(j);
+    }
     let mut out: Vec<Vec<PersonId>> = Vec::new();
-    for tail in (0..people.len()).filter(|&i| follower[i].is_none() && ahead[i].is_some()) {
-        let mut chain = vec![tail];
-        while let Some(j) = ahead[*chain.last().expect("non-empty")] {
-            if chain.contains(&j) {
-                break;
-            }
-            chain.push(j);
+    for ahead in [matched(people, params, &links), own_choice] {
+        let mut has_follower = vec![false; people.len()];
+        for j in ahead.iter().flatten() {
+            has_follower[*j] = true;
         }
-        // `chain` runs tail -> head; keep every part that still holds the head.
-        for start in 0..chain.len().saturating_sub(1) {
-            let mut ids: Vec<PersonId> = chain[start..].iter().map(|&k| people[k].id).collect();
-            ids.sort_unstable();
-            if !out.contains(&ids) {
-                out.push(ids);
+        for tail in (0..people.len()).filter(|&i| !has_follower[i] && ahead[i].is_some()) {
+            let mut chain = vec![tail];
+            while let Some(j) = ahead[*chain.last().expect("non-empty")] {
+                if chain.contains(&j) {
+                    break;
+                }
+                chain.push(j);
+            }
+            // `chain` runs tail -> head; keep every part that still holds the head.
+            for start in 0..chain.len().saturating_sub(1) {
+                let mut ids: Vec<PersonId> = chain[start..].iter().map(|&k| people[k].id).collect();
+                ids.sort_unstable();
+                if !out.contains(&ids) {
+                    out.push(ids);
+                }
             }
         }
     }
@@ -148,10 +161,9 @@ pub fn chain_order(members: &[Person], params: &ChainParams) -> Option<Vec<Perso
     (order.len() == people.len()).then_some(order)
 }
 
-/// For each person, the one they stand behind: in their facing cone, within the gaps,
-/// not facing them, nearest first; a person ahead of several keeps the nearest.
-fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
-    let mut ahead: Vec<Option<(usize, f64)>> = vec![None; people.len()];
+/// Every possible link (cost, follower, ahead), cheapest first.
+fn candidate_links(people: &[Person], params: &ChainParams) -> Vec<(f64, usize, usize)> {
+    let mut links: Vec<(f64, usize, usize)> = Vec::new();
     for (i, p) in people.iter().enumerate() {
         let Some(yaw) = p.yaw else { continue };
         for (j, q) in people.iter().enumerate() {
@@ -169,26 +181,32 @@ fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
                 continue;
             }
             // Straight ahead counts for more than a nearer person at the cone's edge.
-            let cost = dist * (1.0 + off);
-            if ahead[i].is_none_or(|(_, c)| cost < c) {
-                ahead[i] = Some((j, cost));
-            }
+            links.push((dist * (1.0 + off), i, j));
         }
     }
-    // One follower per person: the nearest keeps its place in line.
-    let mut best_follower: Vec<Option<(usize, f64)>> = vec![None; people.len()];
-    for (i, a) in ahead.iter().enumerate() {
-        if let Some((j, c)) = a
-            && best_follower[*j].is_none_or(|(_, bc)| *c < bc)
-        {
-            best_follower[*j] = Some((i, *c));
+    links.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    links
+}
+
+/// For each person, the one they stand behind: in their facing cone, within the gaps,
+/// not facing them. Links are taken cheapest first over the whole scene (straight ahead
+/// and near is cheapest), each person with at most one follower and one ahead, never
+/// closing a loop: a person who loses their first choice to a nearer follower still
+/// gets their next one, so a bystander beside a queue does not cut it where it turns.
+fn next_in_line(people: &[Person], params: &ChainParams) -> Vec<Option<usize>> {
+    matched(people, params, &candidate_links(people, params))
+}
+
+/// [`next_in_line`] from its candidate `links`, cheapest first.
+fn matched(people: &[Person], params: &ChainParams, links: &[(f64, usize, usize)]) -> Vec<Option<usize>> {
+    let mut linked: Vec<Option<usize>> = vec![None; people.len()];
+    let mut taken = vec![false; people.len()];
+    for &(_, i, j) in links {
+        if linked[i].is_none() && !taken[j] && !reaches(&linked, j, i) {
+            linked[i] = Some(j);
+            taken[j] = true;
         }
     }
-    let mut linked: Vec<Option<usize>> = ahead
-        .iter()
-        .enumerate()
-        .map(|(i, a)| a.and_then(|(j, _)| (best_follower[j].map(|(f, _)| f) == Some(i)).then_some(j)))
-        .collect();
     // A line goes on through people whose facing does not say where it goes; each pass
     // extends every chain by at most one person.
     for _ in 0..3 {
@@ -286,13 +304,35 @@ mod tests {
             at(1, -2.5, 0.0, 0.0),
             at(3, -2.5, -0.9, FRAC_PI_2),
             at(9, -2.5, -2.4, FRAC_PI_2),
-            // A bystander beside the line, facing it: not in the chain.
+            // A bystander beside the line, facing it: not in the line's chain (their own
+            // first choice, member 2, gives a short chain of their own).
             at(5, -1.2, 1.0, -FRAC_PI_2 + 0.2),
         ];
         let chains = queue_chains(&people, &ChainParams::default());
         assert!(chains.contains(&vec![1, 2, 3, 4, 7, 9]), "{chains:?}");
         assert!(chains.contains(&vec![1, 2, 3, 4, 7]), "the head-anchored parts too");
-        assert!(chains.iter().all(|c| !c.contains(&5)), "{chains:?}");
+        assert!(chains.iter().filter(|c| c.contains(&7)).all(|c| !c.contains(&5)), "{chains:?}");
+        assert!(chains.contains(&vec![2, 4, 5]), "{chains:?}");
+    }
+
+    #[test]
+    fn a_bystander_facing_a_members_back_does_not_cut_the_line() {
+        // A line along -x facing +x; bystander 9 stands aside and nearer member 1's back
+        // than 2 does, facing it squarely: 1 keeps one follower in line order, but the
+        // line through 2 is still read.
+        let people = vec![
+            at(0, 0.0, 0.0, 0.0),
+            at(1, -1.0, 0.0, 0.0),
+            at(2, -2.0, 0.0, 0.0),
+            at(3, -3.0, 0.0, 0.0),
+            at(9, -1.5, 0.6, (-0.6f64).atan2(0.5)),
+        ];
+        let chains = queue_chains(&people, &ChainParams::default());
+        assert!(chains.contains(&vec![0, 1, 2, 3]), "{chains:?}");
+        assert!(chains.contains(&vec![0, 1, 9]), "the bystander's own reading too: {chains:?}");
+        // Where nobody else stands behind 1, 2 is matched to it one-to-one.
+        let order = chain_order(&people[..4], &ChainParams::default());
+        assert_eq!(order, Some(vec![0, 1, 2, 3]));
     }
 
     #[test]
