@@ -257,7 +257,7 @@ fn continue_lines(people: &[Person], params: &ChainParams, linked: &mut [Option<
 }
 
 /// Who stands behind each person, by the links `ahead` (each person has at most one
-/// follower: [`next_in_line`] keeps the nearest).
+/// follower: [`next_in_line`] links people one to one).
 fn followers(ahead: &[Option<usize>]) -> Vec<Option<usize>> {
     let mut follower = vec![None; ahead.len()];
     for (i, a) in ahead.iter().enumerate() {
