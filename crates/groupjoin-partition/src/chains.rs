@@ -59,11 +59,8 @@ pub fn queue_chains(people: &[Person], params: &ChainParams) -> Vec<Vec<PersonId
     }
     let mut out: Vec<Vec<PersonId>> = Vec::new();
     for ahead in [matched(people, params, &links), own_choice] {
-        let mut has_follower = vec![false; people.len()];
-        for j in ahead.iter().flatten() {
-            has_follower[*j] = true;
-        }
-        for tail in (0..people.len()).filter(|&i| !has_follower[i] && ahead[i].is_some()) {
+        let follower = followers(&ahead);
+        for tail in (0..people.len()).filter(|&i| follower[i].is_none() && ahead[i].is_some()) {
             let mut chain = vec![tail];
             while let Some(j) = ahead[*chain.last().expect("non-empty")] {
                 if chain.contains(&j) {
@@ -257,7 +254,8 @@ fn continue_lines(people: &[Person], params: &ChainParams, linked: &mut [Option<
 }
 
 /// Who stands behind each person, by the links `ahead` (each person has at most one
-/// follower: [`next_in_line`] links people one to one).
+/// follower where [`next_in_line`] links people one to one; where several stand behind
+/// someone, as in [`queue_chains`]' own-choice reading, one of them).
 fn followers(ahead: &[Option<usize>]) -> Vec<Option<usize>> {
     let mut follower = vec![None; ahead.len()];
     for (i, a) in ahead.iter().enumerate() {
